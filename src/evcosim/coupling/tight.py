@@ -1,0 +1,275 @@
+"""Tight coupling: several subsystems, one state vector, one compiled right-hand side.
+
+Given subsystems S_1..S_k and a connection list (output -> input), the assembled
+system has y = [x_1; ...; x_k] and p = [p_1; ...; p_k]. One evaluation:
+
+1. outputs v_j = g_j(t, x_j, u_j) in an order where every feedthrough input is
+   computed before it is used (topological order of the feedthrough graph; a cycle
+   is an algebraic loop and is refused);
+2. inputs u_j gathered from the outputs they are connected to;
+3. derivatives dx_j = f_j(t, x_j, u_j).
+
+The assembly is emitted as Python source (a module with ``rhs``, ``outputs`` and
+``events``, each ``@njit(cache=True)``) importing the subsystems' compiled
+functions, so the whole right-hand side is a single compiled function with no
+Python between the sub-models; the module is written once per topology into the
+cache folder and loaded from there afterwards (numba caches its machine code).
+Parameter values are data (``p``), so changing them never recompiles.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import importlib.util
+import os
+import sys
+from dataclasses import dataclass
+from types import ModuleType
+
+import numpy as np
+
+from .._cache import generated_dir
+from ..errors import ModelError
+from ..solvers.base import OdeProblem
+from ..subsystem import Subsystem
+
+
+@dataclass(frozen=True)
+class Connection:
+    """``source`` ("sub.output") drives ``target`` ("sub.input")."""
+
+    source: str
+    target: str
+
+
+def _split(sig: str) -> tuple[str, str]:
+    if "." not in sig:
+        raise ModelError(f"signal {sig!r} must be written 'subsystem.signal'")
+    a, b = sig.split(".", 1)
+    return a, b
+
+
+class Assembly:
+    """Subsystems wired together; builds the compiled tight-coupling problem.
+
+    Attributes after construction: ``state_names`` ("sub.state"), ``output_names``
+    ("sub.output"), slices ``x_slices[name]``, ``p_slices[name]``, ``v_slices[name]``
+    into y, p and the stacked output vector.
+    """
+
+    def __init__(self, subsystems: list[Subsystem], connections: list[Connection | tuple[str, str]]):
+        names = [s.name for s in subsystems]
+        if len(set(names)) != len(names):
+            raise ModelError(f"subsystem names must be unique, got {names}")
+        self.subsystems = list(subsystems)
+        self.by_name = {s.name: s for s in subsystems}
+        self.connections = [c if isinstance(c, Connection) else Connection(*c) for c in connections]
+        self._wire()
+        self._layout()
+        self._order = self._output_order()
+        self._module: ModuleType | None = None
+
+    # --- wiring --------------------------------------------------------------
+    def _wire(self):
+        self.source_of: dict[tuple[str, str], tuple[str, int]] = {}
+        for c in self.connections:
+            sa, so = _split(c.source)
+            ta, ti = _split(c.target)
+            if sa not in self.by_name or ta not in self.by_name:
+                bad = sa if sa not in self.by_name else ta
+                raise ModelError(f"connection {c.source} -> {c.target}: no subsystem {bad!r}")
+            src, tgt = self.by_name[sa], self.by_name[ta]
+            if so not in src.outputs:
+                raise ModelError(f"connection {c.source} -> {c.target}: {sa!r} has no output {so!r}; "
+                                 f"outputs are {src.outputs}")
+            if ti not in tgt.inputs:
+                raise ModelError(f"connection {c.source} -> {c.target}: {ta!r} has no input {ti!r}; "
+                                 f"inputs are {tgt.inputs}")
+            if (ta, ti) in self.source_of:
+                raise ModelError(f"input {c.target} is connected twice")
+            self.source_of[(ta, ti)] = (sa, src.outputs.index(so))
+        for s in self.subsystems:
+            for i in s.inputs:
+                if (s.name, i) not in self.source_of:
+                    raise ModelError(f"input {s.name}.{i} is not connected")
+
+    def _layout(self):
+        self.x_slices, self.p_slices, self.v_slices = {}, {}, {}
+        ix = ip = iv = 0
+        for s in self.subsystems:
+            self.x_slices[s.name] = (ix, ix + s.n_x)
+            self.p_slices[s.name] = (ip, ip + s.params.size)
+            self.v_slices[s.name] = (iv, iv + s.n_v)
+            ix, ip, iv = ix + s.n_x, ip + s.params.size, iv + s.n_v
+        self.n_x, self.n_p, self.n_v = ix, ip, iv
+        self.state_names = tuple(f"{s.name}.{n}" for s in self.subsystems for n in s.states)
+        self.output_names = tuple(f"{s.name}.{n}" for s in self.subsystems for n in s.outputs)
+        self.units = {f"{s.name}.{n}": s.units.get(n, "") for s in self.subsystems
+                      for n in (*s.states, *s.outputs, *s.inputs)}
+        self.quadrature = tuple(f"{s.name}.{n}" for s in self.subsystems for n in s.quadrature)
+        self.event_names, self.event_messages, self.e_slices = [], [], {}
+        ie = 0
+        for s in self.subsystems:
+            if s.events_fn is not None and s.event_names:
+                self.e_slices[s.name] = (ie, ie + len(s.event_names))
+                ie += len(s.event_names)
+                self.event_names += [f"{s.name}.{e}" for e in s.event_names]
+                self.event_messages += list(s.event_messages)
+        self.n_events = ie
+
+    def _output_order(self) -> list[str]:
+        """Subsystems ordered so that feedthrough inputs are computed first."""
+        deps = {s.name: {self.source_of[(s.name, i)][0] for i in s.feedthrough} for s in self.subsystems}
+        order, done, visiting = [], set(), []
+
+        def visit(n):
+            if n in done:
+                return
+            if n in visiting:
+                loop = visiting[visiting.index(n):] + [n]
+                raise ModelError("algebraic loop through direct feedthrough: " + " -> ".join(loop))
+            visiting.append(n)
+            for d in sorted(deps[n]):
+                visit(d)
+            visiting.pop()
+            done.add(n)
+            order.append(n)
+
+        for s in self.subsystems:
+            visit(s.name)
+        return order
+
+    # --- code generation -----------------------------------------------------
+    def source(self) -> str:
+        """Python source of the generated module (rhs, outputs, events)."""
+        L = ["# generated by evcosim.coupling.tight; do not edit", "import numpy as np",
+             "from numba import njit"]
+        for k, s in enumerate(self.subsystems):
+            for fn, alias in ((s.derivatives, f"_d{k}"), (s.outputs_fn, f"_o{k}")):
+                L.append(f"from {_module_of(fn)} import {_name_of(fn)} as {alias}")
+            if s.name in self.e_slices:
+                L.append(f"from {_module_of(s.events_fn)} import {_name_of(s.events_fn)} as _e{k}")
+        idx = {s.name: k for k, s in enumerate(self.subsystems)}
+
+        def gather(s, only=None):
+            out = []
+            k = idx[s.name]
+            for j, i in enumerate(s.inputs):
+                if only is not None and i not in only:
+                    continue
+                src, pos = self.source_of[(s.name, i)]
+                out.append(f"    u{k}[{j}] = v{idx[src]}[{pos}]")
+            return out
+
+        def body(with_derivs: bool, out_name: str | None):
+            B = []
+            for s in self.subsystems:
+                k = idx[s.name]
+                B.append(f"    u{k} = np.zeros({max(s.n_u, 1)})")
+                B.append(f"    v{k} = np.zeros({max(s.n_v, 1)})")
+            for name in self._order:
+                s = self.by_name[name]
+                k = idx[name]
+                a, b = self.x_slices[name]
+                pa, pb = self.p_slices[name]
+                B += gather(s, only=set(s.feedthrough))
+                B.append(f"    _o{k}(t, y[{a}:{b}], u{k}, p[{pa}:{pb}], v{k})")
+            if out_name:
+                for s in self.subsystems:
+                    k = idx[s.name]
+                    a, b = self.v_slices[s.name]
+                    if s.n_v:
+                        B.append(f"    {out_name}[{a}:{b}] = v{k}[:{s.n_v}]")
+            if with_derivs:
+                for s in self.subsystems:
+                    B += gather(s)
+                for s in self.subsystems:
+                    k = idx[s.name]
+                    a, b = self.x_slices[s.name]
+                    pa, pb = self.p_slices[s.name]
+                    B.append(f"    _d{k}(t, y[{a}:{b}], u{k}, p[{pa}:{pb}], dy[{a}:{b}])")
+            return B
+
+        L += ["", "@njit(cache=True)", "def rhs(t, y, p, dy):"] + body(True, None)
+        L += ["", "@njit(cache=True)", "def outputs(t, y, p, out):"] + body(False, "out")
+        L += ["", "@njit(cache=True)", "def events(t, y, p, g):"] + body(False, None)
+        for s in self.subsystems:
+            if s.name in self.e_slices:
+                k = idx[s.name]
+                a, b = self.x_slices[s.name]
+                pa, pb = self.p_slices[s.name]
+                ea, eb = self.e_slices[s.name]
+                B = gather(s)
+                L += B + [f"    _e{k}(t, y[{a}:{b}], u{k}, p[{pa}:{pb}], g[{ea}:{eb}])"]
+        L += ["    return", "",
+              "@njit(cache=True)",
+              "def outputs_series(ts, ys, p, out):",
+              "    for i in range(ts.size):",
+              "        outputs(ts[i], ys[i], p, out[i])",
+              ""]
+        return "\n".join(L)
+
+    def module(self) -> ModuleType:
+        """The generated module, written to the cache folder once and imported."""
+        if self._module is None:
+            self._module = load_generated(self.source())
+        return self._module
+
+    # --- problems ------------------------------------------------------------
+    @property
+    def params(self) -> np.ndarray:
+        return np.concatenate([s.params for s in self.subsystems]) if self.subsystems else np.zeros(0)
+
+    @property
+    def x0(self) -> np.ndarray:
+        return np.concatenate([s.x0 for s in self.subsystems])
+
+    @property
+    def atol(self) -> np.ndarray:
+        return np.concatenate([s.atol for s in self.subsystems])
+
+    def problem(self, t0: float = 0.0, y0=None, p=None, project=None) -> OdeProblem:
+        m = self.module()
+        return OdeProblem(rhs=m.rhs, p=self.params if p is None else p,
+                          y0=self.x0 if y0 is None else y0, t0=t0,
+                          events=m.events if self.n_events else None,
+                          event_names=tuple(self.event_names),
+                          event_messages=tuple(self.event_messages),
+                          atol=self.atol, state_names=self.state_names, project=project)
+
+    def output_series(self, t: np.ndarray, y: np.ndarray, p=None) -> np.ndarray:
+        """Stacked outputs at each row of (t, y): shape (m, n_v)."""
+        out = np.zeros((t.size, max(self.n_v, 1)))
+        self.module().outputs_series(np.ascontiguousarray(t, float), np.ascontiguousarray(y, float),
+                                     self.params if p is None else p, out)
+        return out[:, :self.n_v]
+
+
+def _module_of(fn) -> str:
+    py = getattr(fn, "py_func", fn)
+    return py.__module__
+
+
+def _name_of(fn) -> str:
+    py = getattr(fn, "py_func", fn)
+    if "<locals>" in py.__qualname__:
+        raise ModelError(f"compiled function {py.__qualname__} must be defined at module level")
+    return py.__name__
+
+
+def load_generated(source: str) -> ModuleType:
+    """Write ``source`` to the cache folder under its hash (once) and import it."""
+    digest = hashlib.sha1(source.encode()).hexdigest()[:16]
+    name = f"evcosim_gen_{digest}"
+    if name in sys.modules:
+        return sys.modules[name]
+    path = generated_dir() / f"{name}.py"
+    if not path.exists() or path.read_text() != source:
+        tmp = path.with_suffix(f".{os.getpid()}.tmp")
+        tmp.write_text(source)
+        os.replace(tmp, path)  # atomic: concurrent processes never see half a file
+    spec = importlib.util.spec_from_file_location(name, path)
+    mod = importlib.util.module_from_spec(spec)
+    sys.modules[name] = mod
+    spec.loader.exec_module(mod)
+    return mod
