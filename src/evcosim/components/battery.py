@@ -1,0 +1,90 @@
+"""Li-ion battery pack: Randles equivalent circuit, scaled from cell data.
+
+    U      = Uoc(SOC) - R0 I - U0          terminal voltage [V], I > 0 discharges
+    dU0/dt = (I - U0 / R1) / C             RC branch (charge transfer + diffusion,
+                                           double-layer capacitance C)
+    dSOC/dt = -I / (3600 Q0)               Coulomb counting, Q0 in Ah
+
+Pack of Ns cells in series by Np in parallel:
+R_pack = Ns R_cell / Np, C_pack = Np C_cell / Ns, Q_pack = Np Q_cell,
+Uoc_pack = Ns Uoc_cell(SOC) (linear interpolation in the OCV table).
+
+Power: Uoc I = U I + R0 I^2 + U0^2 / R1 + d/dt(C U0^2 / 2): chemical power out
+equals terminal power, ohmic and RC losses, and the change of the capacitor's
+energy, which the energy audit books.
+
+Defaults: high-power 31 Ah Li-ion pouch cell at 40 degC (R0 9 mOhm, R1 1.5 mOhm,
+C 36 kF), OCV curve of this cell type after Huria et al., "High fidelity
+electrical model with thermal dependence for characterization and simulation of
+high power lithium battery cells", IEEE IEVC 2012; 88 s x 2 p pack (about 20 kWh,
+325.6 V nominal). SOC is a state; leaving [soc_min, soc_max] is a stop event or an
+error (``on_soc_limit``), never an extrapolation.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from ..errors import ConfigError
+from ..params import Param, Schema
+
+SCHEMA = Schema("battery", [
+    Param("R0_cell_ohm", 0.009, "Ohm", "cell ohmic resistance", lo=0.0),
+    Param("R1_cell_ohm", 0.0015, "Ohm", "cell charge-transfer + diffusion resistance", lo=0.0, lo_open=True),
+    Param("C_cell_F", 3.6e4, "F", "cell double-layer capacitance", lo=0.0, lo_open=True),
+    Param("Q_cell_Ah", 31.0, "Ah", "cell capacity", lo=0.0, lo_open=True),
+    Param("U_nominal_cell_V", 3.7, "V", "cell nominal voltage (information)", lo=0.0),
+    Param("n_series", 88, "-", "cells in series", kind="int", lo=1),
+    Param("n_parallel", 2, "-", "cells in parallel", kind="int", lo=1),
+    Param("ocv_soc", [0.0, 0.10, 0.25, 0.50, 0.75, 0.90, 1.00], "-",
+          "SOC breakpoints of the cell OCV table (increasing, 0 and 1 included)", kind="floats", lo=0.0, hi=1.0),
+    Param("ocv_cell_V", [3.5148, 3.5653, 3.6402, 3.7213, 3.9376, 4.0821, 4.1930], "V",
+          "cell open-circuit voltage at the breakpoints", kind="floats", lo=0.0, lo_open=True),
+    Param("soc0", 1.0, "-", "initial state of charge", lo=0.0, hi=1.0),
+    Param("U0_0_V", 0.0, "V", "initial RC-branch voltage"),
+    Param("soc_min", 0.0, "-", "lowest allowed SOC", lo=0.0, hi=1.0),
+    Param("soc_max", 1.0, "-", "highest allowed SOC", lo=0.0, hi=1.0),
+    Param("on_soc_limit", "error", "-", "what reaching soc_min/soc_max does", kind="str",
+          choices=("error", "stop")),
+], doc="Randles battery pack")
+
+
+def pack_values(b: dict, *, source=None) -> dict:
+    """Pack-level R0, R1, C [SI], Q0 [Ah] and the pack OCV table from cell data."""
+    soc = np.asarray(b["ocv_soc"], float)
+    ocv = np.asarray(b["ocv_cell_V"], float)
+    if soc.size != ocv.size or soc.size < 2:
+        raise ConfigError(f"ocv_soc has {soc.size} points and ocv_cell_V {ocv.size}; need equal lengths >= 2",
+                          key="battery.ocv_cell_V", source=source)
+    if np.any(np.diff(soc) <= 0) or soc[0] != 0.0 or soc[-1] != 1.0:
+        raise ConfigError("SOC breakpoints must increase strictly from 0 to 1", key="battery.ocv_soc",
+                          source=source, allowed="strictly increasing list starting at 0 and ending at 1")
+    if b["soc_min"] >= b["soc_max"]:
+        raise ConfigError(f"soc_min {b['soc_min']} must be below soc_max {b['soc_max']}",
+                          key="battery.soc_min", source=source)
+    if not (b["soc_min"] <= b["soc0"] <= b["soc_max"]):
+        raise ConfigError(f"soc0 {b['soc0']} outside [soc_min, soc_max] = [{b['soc_min']}, {b['soc_max']}]",
+                          key="battery.soc0", source=source)
+    ns, npar = b["n_series"], b["n_parallel"]
+    return dict(R0=ns * b["R0_cell_ohm"] / npar, R1=ns * b["R1_cell_ohm"] / npar,
+                C=npar * b["C_cell_F"] / ns, Q0_Ah=npar * b["Q_cell_Ah"],
+                ocv_soc=soc, ocv_V=ns * ocv, U_nominal=ns * b["U_nominal_cell_V"])
+
+
+@njit(cache=True)
+def open_circuit_voltage(soc, soc_pts, ocv_pts):
+    """Pack Uoc [V] at ``soc`` by linear interpolation (held at the table ends)."""
+    return np.interp(soc, soc_pts, ocv_pts)
+
+
+@njit(cache=True)
+def rc_rate(I, U0, R1, C):
+    """dU0/dt [V/s]."""
+    return (I - U0 / R1) / C
+
+
+@njit(cache=True)
+def soc_rate(I, Q0_Ah):
+    """dSOC/dt [1/s]."""
+    return -I / (3600.0 * Q0_Ah)

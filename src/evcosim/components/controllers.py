@@ -1,0 +1,93 @@
+"""Motor controllers: field-weakening laws and pedal (armature duty) laws.
+
+Both return a chopper channel command (c [V], d [-], lo, hi): the channel voltage
+is c + d U, its duty (c / U + d) limited to [lo, hi] (see chopper.py).
+
+Field-weakening control (FWC)
+-----------------------------
+* ``source`` -- the reference study's law, as published. With nm the motor speed
+  in rpm and Ub the battery voltage, beta = Rf If / Ub + delta with
+  delta = 0 for nm <= 2800, -0.01 for 2800 < nm <= 4000, 0 for 4000 < nm <= 4300,
+  -0.005 above, and delta = 0 whenever If <= 0.1 A (a negative field current would
+  brake the car). ``Rf If / Ub`` holds If (dIf/dt = 0); delta weakens the field.
+  The law is discontinuous in speed; the study saw If oscillate with several
+  integrators. Kept for reproduction.
+* ``smooth`` (default) -- If_ref = If0 min(1, n_base / |nm|), tracked by
+  beta = (Rf If_ref + Lf (If_ref - If) / tau_f) / Ub, clipped to [0, 1].
+
+Pedal laws (armature duty alpha)
+--------------------------------
+* ``source`` -- alpha = gas - brake in [-1, 1], as in the reference study. With the
+  car moving and alpha < 0 the armature voltage reverses ("plugging"): the battery
+  discharges while braking. No friction brakes.
+* ``regen`` (default) -- a two-quadrant chopper, alpha in [0, 1]. Gas g sets the
+  armature voltage between the back-emf (no current, coasting) and the full bus
+  voltage: Ua = (1 - g) Ui + g U. Brake b (which wins over gas) runs a regenerative
+  current controller alpha = clip((Ui + Ra Ia_ref) / U, 0, 1) with
+  Ia_ref = -b Ia_regen_max w(v), w fading regeneration out smoothly between the
+  cut-off speed v_cut and 2 v_cut (below v_cut friction only). Friction brakes act
+  in series: the rear axle always takes its share (1 - front_share) of the
+  requested torque b T_brake_max; on the front axle friction supplies what
+  regeneration does not.
+"""
+
+from __future__ import annotations
+
+from numba import njit
+
+from ..params import Param, Schema
+
+SCHEMA = Schema("controller", [
+    Param("pedal_law", "regen", "-", "armature duty law", kind="str", choices=("regen", "source")),
+    Param("fwc_law", "smooth", "-", "field-weakening law", kind="str", choices=("smooth", "source")),
+    Param("Ia_regen_max_A", 400.0, "A", "armature current at full brake pedal (regen law)", lo=0.0),
+    Param("regen_cutoff_kmh", 5.0, "km/h", "below this speed no regeneration, friction only", lo=0.0),
+    Param("tau_field_s", 0.2, "s", "field current tracking time constant (smooth FWC)", lo=0.0, lo_open=True),
+    Param("fw_base_speed_rpm", 2800.0, "rpm", "speed above which the smooth law weakens the field",
+          lo=0.0, lo_open=True),
+    Param("brake_torque_max_Nm", 6000.0, "N m", "total friction brake torque at full pedal (all wheels)", lo=0.0),
+    Param("brake_front_share", 0.7, "-", "front axle share of the brake torque", lo=0.0, hi=1.0),
+], doc="motor controllers and brake blending")
+
+PEDAL_LAWS = {"regen": 0, "source": 1}
+FWC_LAWS = {"smooth": 0, "source": 1}
+
+RPM = 60.0 / (2.0 * 3.141592653589793)   # rad/s -> rpm
+
+
+@njit(cache=True)
+def smoothstep(x):
+    """0 for x <= 0, 1 for x >= 1, C1 in between."""
+    if x <= 0.0:
+        return 0.0
+    if x >= 1.0:
+        return 1.0
+    return x * x * (3.0 - 2.0 * x)
+
+
+@njit(cache=True)
+def field_command(law, If, wm, Rf, Lf, If0, n_base_rpm, tau_f):
+    """Field channel (c [V], d, lo, hi) for FWC law code ``law``."""
+    nm = abs(wm) * RPM
+    if law == 1:
+        delta = 0.0
+        if If > 0.1:
+            if 2800.0 < nm <= 4000.0:
+                delta = -0.01
+            elif nm > 4300.0:
+                delta = -0.005
+        return Rf * If, delta, 0.0, 1.0
+    ratio = 1.0 if nm <= n_base_rpm else n_base_rpm / nm
+    If_ref = If0 * ratio
+    return Rf * If_ref + Lf * (If_ref - If) / tau_f, 0.0, 0.0, 1.0
+
+
+@njit(cache=True)
+def armature_command(law, gas, brake, Ui, Ra, Ia_regen_max, fade):
+    """Armature channel (c [V], d, lo, hi); ``fade`` in [0, 1] is the regeneration weight w(v)."""
+    if law == 1:
+        return 0.0, gas - brake, -1.0, 1.0
+    if brake > 0.0:
+        Ia_ref = -brake * Ia_regen_max * fade
+        return Ui + Ra * Ia_ref, 0.0, 0.0, 1.0
+    return (1.0 - gas) * Ui, gas, 0.0, 1.0

@@ -1,0 +1,114 @@
+"""Closed-loop driver that tracks a speed-versus-time cycle with gas and brake pedals.
+
+A PI controller on the speed error with feed-forward of the road load and of the
+cycle's acceleration, written as a demanded acceleration [m/s^2]:
+
+    e      = v_ref(t) - V
+    a_ff   = (v_ref(t + tp) - v_ref(t)) / tp + (F_road(v_ref) / m_eq)      (preview tp)
+    a_dem  = a_ff + Kp e + Ki q,                                             q = int e dt
+    gas    = clip( a_dem / a_gas(V), 0, 1),     a_gas(V) = a_gas0 max(1 - V / v_gas0, k_min)
+    brake  = clip(-a_dem / a_brake, 0, 1)
+
+Anti-windup by back-calculation: dq/dt = e + (a_sat - a_dem) / (Ki T_aw), where
+a_sat is the demand the saturated pedals actually ask for. The preview makes the
+feed-forward continuous in time although the cycle is tabulated per second (a
+human driver also looks ahead). F_road uses the car's own road-load parameters.
+
+State [q (m)]; input [V (m/s)]; outputs [gas, brake, v_target (m/s)].
+Packed parameters: 12 scalars, then the cycle table (n, t..., v...).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from ..params import Param, Schema
+from ..subsystem import Subsystem
+
+SCHEMA = Schema("driver", [
+    Param("cycle", "udds", "-", "built-in cycle (udds, hwfet, us06, wltc3b, nedc) or a CSV file path", kind="str"),
+    Param("Kp_per_s", 2.0, "1/s", "proportional gain (demanded acceleration per speed error)", lo=0.0),
+    Param("Ki_per_s2", 0.5, "1/s^2", "integral gain", lo=0.0),
+    Param("T_aw_s", 1.0, "s", "anti-windup back-calculation time constant", lo=0.0, lo_open=True),
+    Param("preview_s", 1.0, "s", "look-ahead of the feed-forward", lo=0.0, lo_open=True),
+    Param("a_gas_mps2", 3.0, "m/s^2", "acceleration at full gas from low speed (pedal scale)",
+          lo=0.0, lo_open=True),
+    Param("v_gas_zero_mps", 45.0, "m/s", "speed at which the gas pedal scale would vanish", lo=0.0, lo_open=True),
+    Param("gas_scale_min", 0.15, "-", "lowest fraction of a_gas kept at high speed", lo=0.0, lo_open=True, hi=1.0),
+    Param("a_brake_mps2", 6.0, "m/s^2", "deceleration at full brake (pedal scale)", lo=0.0, lo_open=True),
+], doc="cycle-tracking PI driver")
+
+STATES = ("q",)
+INPUTS = ("V",)
+OUTPUTS = ("gas", "brake", "v_target")
+UNITS = dict(q="m", V="m/s", gas="-", brake="-", v_target="m/s")
+
+KP, KI, TAW, TP, AGAS, VGAS0, KMIN, ABRAKE, C0, C2, GSIN, _RES = range(12)
+N_SCALAR = 12
+
+
+@njit(cache=True)
+def _ref(p, t):
+    n = int(p[N_SCALAR])
+    tt = p[N_SCALAR + 1:N_SCALAR + 1 + n]
+    vv = p[N_SCALAR + 1 + n:N_SCALAR + 1 + 2 * n]
+    v = np.interp(t, tt, vv)
+    a = (np.interp(t + p[TP], tt, vv) - v) / p[TP]
+    return v, a
+
+
+@njit(cache=True)
+def _control(t, x, u, p):
+    V = u[0]
+    v_ref, a_prev = _ref(p, t)
+    e = v_ref - V
+    a_road = p[C0] * np.tanh(v_ref / 0.01) + p[C2] * v_ref * abs(v_ref) + p[GSIN]
+    a_dem = a_prev + a_road + p[KP] * e + p[KI] * x[0]
+    a_gas = p[AGAS] * max(1.0 - abs(V) / p[VGAS0], p[KMIN])
+    gas = 0.0
+    brake = 0.0
+    if a_dem >= 0.0:
+        gas = min(a_dem / a_gas, 1.0)
+        a_sat = gas * a_gas
+    else:
+        brake = min(-a_dem / p[ABRAKE], 1.0)
+        a_sat = -brake * p[ABRAKE]
+    return gas, brake, v_ref, e, a_dem, a_sat
+
+
+@njit(cache=True)
+def derivatives(t, x, u, p, dx):
+    gas, brake, v_ref, e, a_dem, a_sat = _control(t, x, u, p)
+    aw = 0.0
+    if p[KI] > 0.0:
+        aw = (a_sat - a_dem) / (p[KI] * p[TAW])
+    dx[0] = e + aw
+
+
+@njit(cache=True)
+def outputs(t, x, u, p, v):
+    gas, brake, v_ref, e, a_dem, a_sat = _control(t, x, u, p)
+    v[0] = gas
+    v[1] = brake
+    v[2] = v_ref
+
+
+def build(d: dict, cycle_t, cycle_v, *, m_eq: float, vehicle: dict, name: str = "driver") -> Subsystem:
+    """Driver for the cycle (t [s], v [m/s]) and the car's road load (``vehicle`` section)."""
+    import math
+    theta = math.atan(vehicle["grade_percent"] / 100.0)
+    s = np.zeros(N_SCALAR)
+    s[[KP, KI, TAW, TP, AGAS, VGAS0, KMIN, ABRAKE]] = (d["Kp_per_s"], d["Ki_per_s2"], d["T_aw_s"],
+                                                        d["preview_s"], d["a_gas_mps2"], d["v_gas_zero_mps"],
+                                                        d["gas_scale_min"], d["a_brake_mps2"])
+    m, g = vehicle["mass_kg"], vehicle["g_mps2"]
+    s[C0] = vehicle["f0"] * m * g * math.cos(theta) / m_eq
+    s[C2] = 0.5 * vehicle["air_density_kgm3"] * vehicle["Cx"] * vehicle["frontal_area_m2"] / m_eq
+    s[GSIN] = m * g * math.sin(theta) / m_eq
+    t = np.asarray(cycle_t, float)
+    v = np.asarray(cycle_v, float)
+    p = np.concatenate([s, [t.size], t, v])
+    return Subsystem(name=name, states=STATES, inputs=INPUTS, outputs=OUTPUTS, units=UNITS, params=p,
+                     x0=np.zeros(1), derivatives=derivatives, outputs_fn=outputs, feedthrough=INPUTS,
+                     atol=np.array([1e-4]), meta=dict(event_actions={}))

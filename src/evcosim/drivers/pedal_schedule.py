@@ -1,0 +1,64 @@
+"""Open-loop driver: gas and brake pedal positions tabulated in time.
+
+A schedule is a list of rows ``[t_s, gas, brake]`` (pedals in [0, 1]) interpolated
+linearly and held after the last row; it becomes a stateless table source
+(signals.py) with outputs ``gas`` and ``brake``. Built-in schedules:
+
+* ``full-throttle`` -- gas 100 % from t = 0 (the reference study's launch);
+* ``pedal-cycle`` -- 60 s of short successive accelerations and decelerations, the
+  combined command gas - brake between -0.2 and 0.8 as the reference study
+  described (its exact schedule was not published). From rest: 0.8 gas for 8 s,
+  brake 0.2, a 0.5 gas cruise, brake, 0.8 gas, coast, brake, 0.6 gas, brake to
+  rest; pedal changes take 1 s ramps. See ``PEDAL_CYCLE``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..errors import ConfigError
+from ..params import Param, Schema
+from ..signals import table_source
+
+SCHEMA = Schema("pedals", [
+    Param("schedule", "full-throttle", "-", "built-in schedule, or 'table' to use points",
+          kind="str", choices=("full-throttle", "pedal-cycle", "table")),
+    Param("points", [], "s, -, -", "rows [t_s, gas, brake] when schedule = 'table'", kind="rows"),
+], doc="open-loop pedal schedule")
+
+# combined command c = gas - brake at knots (t [s], c); pedal changes ramp over 1 s
+PEDAL_CYCLE = [
+    (0, 0.0), (1, 0.0), (2, 0.8), (10, 0.8), (11, -0.2), (14, -0.2), (15, 0.0), (16, 0.5),
+    (22, 0.5), (23, -0.2), (27, -0.2), (28, 0.8), (34, 0.8), (35, 0.0), (37, 0.0), (38, -0.2),
+    (42, -0.2), (43, 0.6), (48, 0.6), (49, -0.2), (59, -0.2), (60, 0.0),
+]
+
+BUILT_IN = {
+    "full-throttle": [[0.0, 1.0, 0.0]],
+    "pedal-cycle": [[t, max(c, 0.0), max(-c, 0.0)] for t, c in PEDAL_CYCLE],
+}
+
+
+def schedule_rows(cfg: dict, source=None) -> np.ndarray:
+    """The (n, 3) table [t, gas, brake] the ``pedals`` section asks for, checked."""
+    if cfg["schedule"] != "table":
+        if cfg["points"]:
+            raise ConfigError("points are only read when schedule = 'table'", key="pedals.points", source=source)
+        return np.asarray(BUILT_IN[cfg["schedule"]], float)
+    rows = cfg["points"]
+    if not rows:
+        raise ConfigError("schedule = 'table' needs points", key="pedals.points", source=source,
+                          allowed="list of [t_s, gas, brake] rows")
+    arr = np.asarray(rows, float)
+    if arr.ndim != 2 or arr.shape[1] != 3:
+        raise ConfigError(f"rows must have 3 numbers, got shape {arr.shape}", key="pedals.points", source=source)
+    if np.any(np.diff(arr[:, 0]) <= 0):
+        raise ConfigError("times must increase strictly", key="pedals.points", source=source)
+    if np.any(arr[:, 1:] < 0) or np.any(arr[:, 1:] > 1):
+        raise ConfigError("pedal positions must lie in [0, 1]", key="pedals.points", source=source)
+    return arr
+
+
+def build(cfg: dict, source=None, name: str = "driver"):
+    rows = schedule_rows(cfg, source)
+    return table_source(name, rows[:, 0], rows[:, 1:], ("gas", "brake"), units=dict(gas="-", brake="-"))

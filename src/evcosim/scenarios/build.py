@@ -1,0 +1,145 @@
+"""From a scenario to an assembled model: resolve every section, build the subsystems
+from registries (no if/else over names), wire them.
+
+Vehicle models and drivers are registered in ``VEHICLE_MODELS`` and ``DRIVERS``;
+each entry builds its subsystem from resolved sections and declares the
+connections it needs. The powertrain is common to all.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..components import powertrain
+from ..coupling.tight import Assembly
+from ..cycles import Cycle, load_cycle
+from ..drivers import cycle_tracker, pedal_schedule
+from ..errors import ConfigError
+from ..vehicle import bench, longitudinal
+from .loader import OUTPUT, SCENARIO, SOLVER, Scenario, load_scenario
+
+
+@dataclass
+class Model:
+    """Everything a run needs: the wired subsystems and the resolved settings."""
+
+    scenario: Scenario
+    config: dict                     # section -> resolved dict (SI values)
+    assembly: Assembly
+    t_end: float
+    t_eval: np.ndarray
+    event_actions: dict              # "sub.event" -> "stop" | "error"
+    cycle: Cycle | None = None
+    roles: dict = field(default_factory=dict)   # role -> subsystem name ("vehicle", "driver", ...)
+
+
+def _vehicle_longitudinal(cfg, pt_meta):
+    ig = cfg["transmission"]["ratio"]
+    sub = longitudinal.build(cfg["vehicle"], driveline_inertia=cfg["motor"]["J_kgm2"] * ig ** 2)
+    conns = [("vehicle.omega_axle", "powertrain.omega_axle"), ("powertrain.T_axle", "vehicle.T_axle"),
+             ("powertrain.T_brake_front", "vehicle.T_brake_front"),
+             ("powertrain.T_brake_rear", "vehicle.T_brake_rear")]
+    return sub, conns, cfg["vehicle"]["wheel_radius_m"], sub.meta["m_translational_kg"] + \
+        sub.meta["J_driven_axle_kgm2"] / cfg["vehicle"]["wheel_radius_m"] ** 2
+
+
+def _vehicle_bench(cfg, pt_meta):
+    sub = bench.build(cfg["bench"], motor_inertia=cfg["motor"]["J_kgm2"], ratio=cfg["transmission"]["ratio"],
+                      efficiency=cfg["transmission"]["efficiency"])
+    conns = [("bench.omega_axle", "powertrain.omega_axle"), ("powertrain.T_axle", "bench.T_axle")]
+    return sub, conns, cfg["bench"]["wheel_radius_m"], cfg["bench"]["mass_kg"]
+
+
+VEHICLE_MODELS = {
+    "longitudinal": (longitudinal.SCHEMA, _vehicle_longitudinal),
+    "bench": (bench.SCHEMA, _vehicle_bench),
+}
+
+
+def _driver_pedals(cfg, sc, vehicle_name, m_eq):
+    sub = pedal_schedule.build(cfg["pedals"], source=sc.source)
+    return sub, [("driver.gas", "powertrain.gas"), ("driver.brake", "powertrain.brake")], None
+
+
+def _driver_cycle(cfg, sc, vehicle_name, m_eq):
+    d = cfg["driver"]
+    src, line = sc.locate("driver.cycle")
+    cyc = load_cycle(d["cycle"], origin=f"{src}:{line}" if line else src)
+    vehicle_cfg = cfg.get("vehicle") or cfg["bench"]
+    sub = cycle_tracker.build(d, cyc.t - cyc.t[0], cyc.v, m_eq=m_eq, vehicle=vehicle_cfg)
+    conns = [("driver.gas", "powertrain.gas"), ("driver.brake", "powertrain.brake"),
+             (f"{vehicle_name}.V", "driver.V")]
+    return sub, conns, cyc
+
+
+DRIVERS = {
+    "pedals": (pedal_schedule.SCHEMA, _driver_pedals),
+    "cycle": (cycle_tracker.SCHEMA, _driver_cycle),
+}
+
+COMMON = {s.section: s for s in (SCENARIO, SOLVER, OUTPUT, *powertrain.SCHEMAS)}
+
+
+def schemas_for(vehicle_model: str, driver: str) -> dict:
+    """Section name -> schema for one choice of vehicle model and driver."""
+    out = dict(COMMON)
+    vs = VEHICLE_MODELS[vehicle_model][0]
+    ds = DRIVERS[driver][0]
+    out[vs.section] = vs
+    out[ds.section] = ds
+    return out
+
+
+def resolve(sc: Scenario) -> dict:
+    """Every section of the scenario validated and completed with defaults."""
+    top = SCENARIO.resolve(sc.section("scenario"), locate=sc.locate)
+    schemas = schemas_for(top["vehicle_model"], top["driver"])
+    for section in sc.raw:
+        if section not in schemas:
+            src, line = sc.locate(section)
+            raise ConfigError(f"section [{section}] is not used by vehicle_model = "
+                              f"{top['vehicle_model']!r}, driver = {top['driver']!r}",
+                              key=section, source=src, line=line, allowed=", ".join(schemas))
+    cfg = {name: schema.resolve(sc.section(name), locate=sc.locate) for name, schema in schemas.items()}
+    cfg["scenario"] = top
+    return cfg
+
+
+def build_model(sc: Scenario | str, overrides: list[str] | None = None) -> Model:
+    """Resolve the scenario and wire its subsystems into an :class:`Assembly`."""
+    if isinstance(sc, str):
+        sc = load_scenario(sc, overrides)
+    elif overrides:
+        from .loader import apply_override
+        for o in overrides:
+            apply_override(sc, o)
+    cfg = resolve(sc)
+    top = cfg["scenario"]
+    vsub, vconns, r_wheel, m_eq = VEHICLE_MODELS[top["vehicle_model"]][1](cfg, None)
+    try:
+        pt = powertrain.build(cfg, wheel_radius=r_wheel)
+    except ConfigError as exc:
+        if exc.key and not exc.source:
+            exc = ConfigError(str(exc).split(": ", 1)[-1], key=exc.key, source=sc.locate(exc.key)[0],
+                              line=sc.locate(exc.key)[1])
+        raise exc from None
+    dsub, dconns, cyc = DRIVERS[top["driver"]][1](cfg, sc, vsub.name, m_eq)
+    asm = Assembly([vsub, pt, dsub], vconns + dconns)
+    t_end = top["t_end_s"]
+    if t_end == 0.0:
+        if cyc is None:
+            src, line = sc.locate("scenario.t_end_s")
+            raise ConfigError("t_end_s must be > 0 for a pedal schedule", key="scenario.t_end_s",
+                              source=src, line=line, allowed="(0, inf) s")
+        t_end = cyc.duration
+    n = int(round(t_end / top["output_step_s"]))
+    t_eval = np.linspace(0.0, t_end, n + 1) if abs(n * top["output_step_s"] - t_end) < 1e-9 * t_end \
+        else np.append(np.arange(0.0, t_end, top["output_step_s"]), t_end)
+    actions = {}
+    for s in asm.subsystems:
+        for ev, act in s.meta.get("event_actions", {}).items():
+            actions[f"{s.name}.{ev}"] = act
+    return Model(scenario=sc, config=cfg, assembly=asm, t_end=t_end, t_eval=t_eval, event_actions=actions,
+                 cycle=cyc, roles=dict(vehicle=vsub.name, powertrain=pt.name, driver=dsub.name))

@@ -1,0 +1,140 @@
+"""Scenario files: TOML, one section per component, every key validated.
+
+A scenario names a vehicle model and a driver and overrides any default parameter;
+all other values come from the schemas (see ``evcosim.params``). Built-in scenarios
+live next to this module as TOML files a user can copy (``evcosim show NAME``).
+Command-line overrides ``--set section.key=value`` take TOML values
+(``--set battery.soc0=0.7``, ``--set controller.pedal_law='"source"'`` or simply
+``--set controller.pedal_law=source``).
+
+Errors name the key, the file and the line (found by scanning the file's
+``[section]`` headers and ``key =`` lines; tomllib keeps no positions).
+"""
+
+from __future__ import annotations
+
+import re
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from ..errors import ConfigError
+from ..params import Param, Schema
+
+HERE = Path(__file__).resolve().parent
+
+SCENARIO = Schema("scenario", [
+    Param("name", "unnamed", "-", "scenario name (reports)", kind="str"),
+    Param("description", "", "-", "one line on what it shows", kind="str"),
+    Param("vehicle_model", "longitudinal", "-", "vehicle subsystem", kind="str",
+          choices=("longitudinal", "bench")),
+    Param("driver", "pedals", "-", "driver subsystem", kind="str", choices=("pedals", "cycle")),
+    Param("coupling", "tight", "-", "coupling method", kind="str", choices=("tight",)),
+    Param("t_end_s", 0.0, "s", "end time; 0 means the cycle's duration (driver = cycle)", lo=0.0),
+    Param("output_step_s", 0.01, "s", "spacing of the output time series", lo=0.0, lo_open=True),
+], doc="what to simulate")
+
+SOLVER = Schema("solver", [
+    Param("method", "cvode-bdf", "-", "integrator (see `evcosim solvers`)", kind="str"),
+    Param("rtol", 1e-6, "-", "relative tolerance", lo=1e-14, hi=0.1),
+    Param("atol", 1.0, "-", "multiplier of the per-state absolute tolerance scales", lo=0.0, lo_open=True),
+    Param("h_s", 0.0, "s", "fixed step of fixed-step methods (0: method default)", lo=0.0),
+    Param("max_step_s", 0.0, "s", "largest step (0: unbounded)", lo=0.0),
+    Param("first_step_s", 0.0, "s", "first step (0: method's choice)", lo=0.0),
+], doc="integrator settings")
+
+OUTPUT = Schema("output", [
+    Param("format", "parquet", "-", "time-series file format", kind="str", choices=("parquet", "csv")),
+    Param("plots", False, "-", "write the figure set after the run", kind="bool"),
+], doc="what a run writes")
+
+
+@dataclass
+class Scenario:
+    """A parsed scenario: raw sections (validated later against the schemas), where
+    it came from, and the line of every key in its file."""
+
+    raw: dict
+    source: str
+    lines: dict = field(default_factory=dict)
+    overrides: list = field(default_factory=list)
+    override_keys: set = field(default_factory=set)
+
+    def locate(self, key: str) -> tuple[str, int | None]:
+        """(source, line) where ``key`` (or its section) was set."""
+        if key in self.override_keys:
+            return "--set", None
+        return self.source, self.lines.get(key, self.lines.get(key.split(".")[0]))
+
+    def section(self, name: str) -> dict:
+        return dict(self.raw.get(name, {}))
+
+    @property
+    def name(self) -> str:
+        return self.raw.get("scenario", {}).get("name", Path(self.source).stem)
+
+
+def built_in_names() -> list[str]:
+    return sorted(p.stem for p in HERE.glob("*.toml"))
+
+
+def built_in_path(name: str) -> Path:
+    return HERE / f"{name}.toml"
+
+
+def key_lines(text: str) -> dict:
+    """Map "section.key" (and "section") to 1-based line numbers in a TOML text."""
+    out, section = {}, ""
+    for n, line in enumerate(text.splitlines(), start=1):
+        s = line.strip()
+        m = re.match(r"^\[\s*([A-Za-z0-9_.\-]+)\s*\]", s)
+        if m:
+            section = m.group(1)
+            out.setdefault(section, n)
+            continue
+        m = re.match(r"^([A-Za-z0-9_\-]+)\s*=", s)
+        if m:
+            out.setdefault(f"{section}.{m.group(1)}" if section else m.group(1), n)
+    return out
+
+
+def load_scenario(name_or_path: str, overrides: list[str] | None = None) -> Scenario:
+    """A built-in scenario by name or a TOML file by path, with overrides applied."""
+    path = built_in_path(name_or_path) if name_or_path in built_in_names() else Path(name_or_path)
+    if not path.is_file():
+        raise ConfigError(f"no built-in scenario and no file named {name_or_path!r}",
+                          allowed=", ".join(built_in_names()) + " or a TOML file path")
+    text = path.read_text()
+    src = str(path) if path.parent != HERE else f"{path.name} (built-in)"
+    try:
+        raw = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        m = re.search(r"line (\d+)", str(exc))
+        raise ConfigError(f"not valid TOML: {exc}", source=src, line=int(m.group(1)) if m else None) from None
+    lines = key_lines(text)
+    for k, v in raw.items():
+        if not isinstance(v, dict):
+            raise ConfigError("top-level keys must be in a [section]", key=k, source=src, line=lines.get(k))
+    sc = Scenario(raw=raw, source=src, lines=lines)
+    for item in overrides or []:
+        apply_override(sc, item)
+    return sc
+
+
+def parse_value(text: str):
+    """A TOML value, or the bare text as a string when it is not one."""
+    try:
+        return tomllib.loads(f"v = {text}")["v"]
+    except tomllib.TOMLDecodeError:
+        return text
+
+
+def apply_override(sc: Scenario, item: str) -> None:
+    """Apply one ``section.key=value`` override (validated with the rest)."""
+    if "=" not in item or "." not in item.split("=", 1)[0]:
+        raise ConfigError(f"override {item!r} is not of the form section.key=value", source="--set")
+    key, value = item.split("=", 1)
+    section, k = key.strip().split(".", 1)
+    sc.raw.setdefault(section, {})[k] = parse_value(value.strip())
+    sc.overrides.append(item)
+    sc.override_keys.add(f"{section}.{k}")

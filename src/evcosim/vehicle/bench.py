@@ -1,0 +1,106 @@
+"""Powertrain bench: the motor shaft against a lumped road-load torque.
+
+The reference study integrated the electrics alone with the shaft angle and speed
+as extra states and a lumped load on the motor shaft,
+
+    Tload = (r / (ig eta)) (R_aero + R_roll + R_grade + F_inertia),   V = wm r / ig
+
+with F_inertia an equivalent inertia force (2000 kg x 1.4 m/s^2). Here the shaft
+is written on the axle side of the gear so that it takes the powertrain's axle
+torque unchanged (the same subsystem as in the car):
+
+    Jm ig^2 dw_axle/dt = T_axle - r F(V),   wm = ig w_axle,   dtheta_m/dt = wm
+
+Motoring, T_axle = Tm ig eta, this is Jm dwm/dt = Tm - Tload with the rotor inertia
+seen as Jm / eta (a 2 % difference from the study's shaft equation, the price of
+exact energy bookkeeping across the gear). Resisting forces carry the regularised
+sign tanh(V / v_eps) so that the shaft does not turn backwards at standstill.
+
+States [theta_m (rad), wm (rad/s), E_load, E_drive (J)]; input T_axle; outputs omega_axle,
+wm, V, Tload, E_kin.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from ..params import Param, Schema
+from ..subsystem import Subsystem
+
+SCHEMA = Schema("bench", [
+    Param("mass_kg", 1500.0, "kg", "vehicle mass used by the rolling and grade terms", lo=0.0, lo_open=True),
+    Param("Cx", 0.30, "-", "drag coefficient", lo=0.0),
+    Param("frontal_area_m2", 2.2, "m^2", "frontal area", lo=0.0),
+    Param("air_density_kgm3", 1.225, "kg/m^3", "air density", lo=0.0),
+    Param("g_mps2", 9.81, "m/s^2", "gravitational acceleration", lo=0.0, lo_open=True),
+    Param("f0", 0.012, "-", "rolling resistance coefficient, constant part", lo=0.0),
+    Param("fv", 0.0, "(s/m)^n", "rolling resistance, speed part", lo=0.0),
+    Param("fv_exponent", 2.5, "-", "exponent n of the speed part", lo=0.0),
+    Param("grade_percent", 0.0, "%", "road grade", lo=-100.0, hi=100.0),
+    Param("inertia_force_N", 2800.0, "N", "equivalent inertia force F_inertia (2000 kg x 1.4 m/s^2)", lo=0.0),
+    Param("wheel_radius_m", 0.437264, "m", "wheel radius r", lo=0.0, lo_open=True),
+    Param("v_eps_mps", 0.01, "m/s", "regularisation speed of the resisting-force sign", lo=0.0, lo_open=True),
+], doc="powertrain bench load")
+
+STATES = ("theta_m", "wm", "E_load", "E_drive")
+INPUTS = ("T_axle",)
+OUTPUTS = ("omega_axle", "wm", "V", "speed_kmh", "Tload", "E_kin")
+ENERGY = (
+    ("bond: axle work received", "state", "E_drive", -1),
+    ("road load work", "state", "E_load", 1),
+    ("shaft kinetic energy change", "delta", "E_kin", 1),
+)
+
+UNITS = dict(theta_m="rad", wm="rad/s", E_load="J", E_drive="J", T_axle="N m", omega_axle="rad/s", V="m/s",
+             speed_kmh="km/h", Tload="N m", E_kin="J")
+
+M, RHO_CXA, G, F0, FV, FVN, SIN_T, COS_T, FIN, R, IG, ETA, JM, VEPS = range(14)
+
+
+@njit(cache=True)
+def load_force(V, p):
+    """Road load F(V) [N] at vehicle speed V [m/s]."""
+    sg = math.tanh(V / p[VEPS])
+    return (0.5 * p[RHO_CXA] * V * abs(V)
+            + (p[F0] + p[FV] * abs(V) ** p[FVN]) * p[M] * p[G] * p[COS_T] * sg
+            + p[M] * p[G] * p[SIN_T] + p[FIN] * sg)
+
+
+@njit(cache=True)
+def derivatives(t, x, u, p, dx):
+    wm = x[1]
+    V = wm * p[R] / p[IG]
+    F = load_force(V, p)
+    dx[0] = wm
+    dx[1] = (u[0] - p[R] * F) / (p[JM] * p[IG])
+    dx[2] = F * V
+    dx[3] = u[0] * wm / p[IG]
+
+
+@njit(cache=True)
+def outputs(t, x, u, p, v):
+    wm = x[1]
+    V = wm * p[R] / p[IG]
+    v[0] = wm / p[IG]
+    v[1] = wm
+    v[2] = V
+    v[3] = 3.6 * V
+    v[4] = p[R] * load_force(V, p) / (p[IG] * p[ETA])
+    v[5] = 0.5 * p[JM] * wm * wm
+
+
+def build(b: dict, *, motor_inertia: float, ratio: float, efficiency: float, name: str = "bench") -> Subsystem:
+    theta = math.atan(b["grade_percent"] / 100.0)
+    p = np.zeros(14)
+    p[[M, RHO_CXA, G, F0, FV, FVN]] = (b["mass_kg"], b["air_density_kgm3"] * b["Cx"] * b["frontal_area_m2"],
+                                       b["g_mps2"], b["f0"], b["fv"], b["fv_exponent"])
+    p[[SIN_T, COS_T, FIN, R, IG, ETA, JM, VEPS]] = (math.sin(theta), math.cos(theta), b["inertia_force_N"],
+                                                    b["wheel_radius_m"], ratio, efficiency,
+                                                    max(motor_inertia, 1e-6), b["v_eps_mps"])
+    return Subsystem(name=name, states=STATES, inputs=INPUTS, outputs=OUTPUTS, units=UNITS, params=p,
+                     x0=np.zeros(4), derivatives=derivatives, outputs_fn=outputs,
+                     quadrature=("E_load", "E_drive"), atol=np.array([1e-3, 1e-3, 1e-1, 1e-1]),
+                     meta=dict(energy=ENERGY, event_actions={}))

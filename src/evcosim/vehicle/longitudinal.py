@@ -1,0 +1,173 @@
+"""Longitudinal car: one translational and one driven-axle rotational degree of freedom.
+
+    m_t dV/dt   = Fx - F_aero - F_roll - F_grade - F_brake,rear
+    J_f dw/dt   = T_axle - T_brake,front sg(w) - Fx r
+    ds/dt       = V
+
+with m_t = m + 2 J_wheel / r^2 (the rear wheels roll without slip, their spin
+inertia reflected), J_f = 2 J_wheel + J_driveline (the driven wheels plus the motor
+rotor reflected through the gear, J_motor ig^2), and
+
+    F_aero  = 0.5 rho Cx Af V |V|
+    F_roll  = (f0 + fv |V|^n) m g cos(theta) sg(V)
+    F_grade = m g sin(theta)
+    Fx      = mu Fz_f MF(kappa),   kappa = (w r - V) / sqrt(V^2 + v_lo^2)
+    MF(k)   = sin(C atan(B k - E (B k - atan(B k))))    (Pacejka Magic Formula, D = 1)
+    Fz_f    = m g cos(theta) l_r / L - m g sin(theta) h / L   (static front axle load)
+
+sg(v) = tanh(v / v_eps) regularises the sign of the resisting forces at standstill
+so that a car at rest with no torque stays at rest; the slip denominator keeps
+kappa defined from standstill (v_lo), so a full-throttle launch on low mu spins the
+wheel instead of passing more force than the road can take. The front axle load is
+the static one (no load transfer from acceleration in this model).
+
+Power: T_axle w = d/dt(m_t V^2/2 + J_f w^2/2 + m g s sin(theta)) + F_aero V +
+F_roll V + Fx (w r - V) + T_bf sg(w) w + F_br V: every term is integrated as an
+energy state (J) for the energy audit. The 3D multibody car replaces this model
+with the same inputs and outputs.
+
+Defaults: a documented mid-size front-wheel-drive car (1500 kg, Cx 0.30, Af
+2.2 m^2, f0 0.012); wheel radius 0.437264 m, the reference study's value.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from ..params import Param, Schema
+from ..subsystem import Subsystem
+
+SCHEMA = Schema("vehicle", [
+    Param("mass_kg", 1500.0, "kg", "vehicle mass", lo=0.0, lo_open=True),
+    Param("Cx", 0.30, "-", "aerodynamic drag coefficient", lo=0.0),
+    Param("frontal_area_m2", 2.2, "m^2", "frontal area", lo=0.0),
+    Param("air_density_kgm3", 1.225, "kg/m^3", "air density", lo=0.0),
+    Param("g_mps2", 9.81, "m/s^2", "gravitational acceleration", lo=0.0, lo_open=True),
+    Param("f0", 0.012, "-", "rolling resistance coefficient, constant part", lo=0.0),
+    Param("fv", 0.0, "(s/m)^n", "rolling resistance coefficient, speed part fv |V|^n", lo=0.0),
+    Param("fv_exponent", 2.5, "-", "exponent n of the speed part", lo=0.0),
+    Param("grade_percent", 0.0, "%", "road grade, 100 tan(theta) (uphill positive)", lo=-100.0, hi=100.0),
+    Param("mu", 1.0, "-", "tyre-road friction coefficient", lo=0.0, lo_open=True),
+    Param("wheel_radius_m", 0.437264, "m", "tyre rolling radius", lo=0.0, lo_open=True),
+    Param("wheel_inertia_kgm2", 1.0, "kg m^2", "spin inertia of one wheel", lo=0.0),
+    Param("wheelbase_m", 2.6, "m", "wheelbase L", lo=0.0, lo_open=True),
+    Param("cg_to_front_m", 1.1, "m", "centre of mass behind the front axle", lo=0.0),
+    Param("cg_height_m", 0.55, "m", "centre of mass height", lo=0.0),
+    Param("tyre_B", 10.0, "-", "Magic Formula stiffness factor", lo=0.0, lo_open=True),
+    Param("tyre_C", 1.65, "-", "Magic Formula shape factor", lo=0.0, lo_open=True),
+    Param("tyre_E", 0.0, "-", "Magic Formula curvature factor", hi=1.0),
+    Param("slip_speed_min_mps", 1.0, "m/s", "low-speed regularisation v_lo of the slip denominator",
+          lo=0.0, lo_open=True),
+    Param("v_eps_mps", 0.01, "m/s", "regularisation speed of the resisting-force sign", lo=0.0, lo_open=True),
+    Param("brake_w_eps_radps", 0.5, "rad/s", "regularisation speed of the wheel brake sign", lo=0.0, lo_open=True),
+    Param("v0_mps", 0.0, "m/s", "initial speed (wheels rolling without slip)"),
+], doc="longitudinal car")
+
+STATES = ("s", "V", "omega_f", "E_aero", "E_roll", "E_slip", "E_brake", "E_drive")
+INPUTS = ("T_axle", "T_brake_front", "T_brake_rear")
+OUTPUTS = ("V", "speed_kmh", "omega_axle", "s", "slip", "Fx", "Fz_front",
+           "F_aero", "F_roll", "F_grade", "E_kin", "E_pot")
+UNITS = dict(s="m", V="m/s", omega_f="rad/s", T_axle="N m", T_brake_front="N m", T_brake_rear="N m",
+             speed_kmh="km/h", omega_axle="rad/s", slip="-", Fx="N", Fz_front="N",
+             F_aero="N", F_roll="N", F_grade="N", E_kin="J", E_pot="J",
+             **{s: "J" for s in STATES if s.startswith("E_")})
+
+ENERGY = (
+    ("bond: axle work received", "state", "E_drive", -1),
+    ("aerodynamic drag", "state", "E_aero", 1),
+    ("rolling resistance", "state", "E_roll", 1),
+    ("tyre slip loss", "state", "E_slip", 1),
+    ("friction brakes", "state", "E_brake", 1),
+    ("kinetic energy change", "delta", "E_kin", 1),
+    ("potential energy change", "delta", "E_pot", 1),
+)
+
+(M, RHO_CXA, G, F0, FV, FVN, SIN_T, COS_T, MU, R, MT, JF, LR_L, H_L, B, C, E, VLO, VEPS, WEPS) = range(20)
+
+
+@njit(cache=True)
+def forces(x, u, p):
+    """(Fx, Fz_f, slip, F_aero, F_roll, F_grade, F_brake_rear, T_brake_front_eff); the
+    outputs use only the states (no direct feedthrough from the torque inputs)."""
+    V, w = x[1], x[2]
+    r = p[R]
+    Fz = p[M] * p[G] * (p[COS_T] * p[LR_L] - p[SIN_T] * p[H_L])
+    Fz = max(Fz, 0.0)
+    kappa = (w * r - V) / math.sqrt(V * V + p[VLO] * p[VLO])
+    bk = p[B] * kappa
+    Fx = p[MU] * Fz * math.sin(p[C] * math.atan(bk - p[E] * (bk - math.atan(bk))))
+    Fa = 0.5 * p[RHO_CXA] * V * abs(V)
+    sgv = math.tanh(V / p[VEPS])
+    Fr = (p[F0] + p[FV] * abs(V) ** p[FVN]) * p[M] * p[G] * p[COS_T] * sgv
+    Fg = p[M] * p[G] * p[SIN_T]
+    Fbr = u[2] / r * sgv
+    Tbf = u[1] * math.tanh(w / p[WEPS])
+    return Fx, Fz, kappa, Fa, Fr, Fg, Fbr, Tbf
+
+
+@njit(cache=True)
+def derivatives(t, x, u, p, dx):
+    V, w = x[1], x[2]
+    Fx, Fz, kappa, Fa, Fr, Fg, Fbr, Tbf = forces(x, u, p)
+    dx[0] = V
+    dx[1] = (Fx - Fa - Fr - Fg - Fbr) / p[MT]
+    dx[2] = (u[0] - Tbf - Fx * p[R]) / p[JF]
+    dx[3] = Fa * V
+    dx[4] = Fr * V
+    dx[5] = Fx * (w * p[R] - V)
+    dx[6] = Tbf * w + Fbr * V
+    dx[7] = u[0] * w
+
+
+@njit(cache=True)
+def outputs(t, x, u, p, v):
+    s, V, w = x[0], x[1], x[2]
+    Fx, Fz, kappa, Fa, Fr, Fg, Fbr, Tbf = forces(x, u, p)
+    v[0] = V
+    v[1] = 3.6 * V
+    v[2] = w
+    v[3] = s
+    v[4] = kappa
+    v[5] = Fx
+    v[6] = Fz
+    v[7] = Fa
+    v[8] = Fr
+    v[9] = Fg
+    v[10] = 0.5 * p[MT] * V * V + 0.5 * p[JF] * w * w
+    v[11] = p[M] * p[G] * p[SIN_T] * s
+
+
+def build(v: dict, *, driveline_inertia: float, name: str = "vehicle") -> Subsystem:
+    """Longitudinal car from the resolved ``vehicle`` section.
+
+    ``driveline_inertia`` [kg m^2] is the motor rotor inertia reflected to the
+    driven axle (J_motor ig^2), lumped into the driven wheels.
+    """
+    theta = math.atan(v["grade_percent"] / 100.0)
+    r = v["wheel_radius_m"]
+    L = v["wheelbase_m"]
+    if v["cg_to_front_m"] > L:
+        from ..errors import ConfigError
+        raise ConfigError(f"{v['cg_to_front_m']} m is behind the rear axle (wheelbase {L} m)",
+                          key="vehicle.cg_to_front_m", allowed=f"[0, {L}] m")
+    p = np.zeros(20)
+    p[[M, RHO_CXA, G, F0, FV, FVN]] = (v["mass_kg"], v["air_density_kgm3"] * v["Cx"] * v["frontal_area_m2"],
+                                       v["g_mps2"], v["f0"], v["fv"], v["fv_exponent"])
+    p[[SIN_T, COS_T, MU, R]] = math.sin(theta), math.cos(theta), v["mu"], r
+    p[MT] = v["mass_kg"] + 2.0 * v["wheel_inertia_kgm2"] / r ** 2
+    p[JF] = 2.0 * v["wheel_inertia_kgm2"] + driveline_inertia
+    p[[LR_L, H_L]] = (L - v["cg_to_front_m"]) / L, v["cg_height_m"] / L
+    p[[B, C, E, VLO, VEPS, WEPS]] = (v["tyre_B"], v["tyre_C"], v["tyre_E"], v["slip_speed_min_mps"],
+                                     v["v_eps_mps"], v["brake_w_eps_radps"])
+    x0 = np.zeros(len(STATES))
+    x0[1] = v["v0_mps"]
+    x0[2] = v["v0_mps"] / r
+    atol = np.array([1e-3, 1e-5, 1e-5] + [1e-1] * 5)
+    return Subsystem(name=name, states=STATES, inputs=INPUTS, outputs=OUTPUTS, units=UNITS,
+                     params=p, x0=x0, derivatives=derivatives, outputs_fn=outputs,
+                     quadrature=tuple(s for s in STATES if s.startswith("E_")), atol=atol,
+                     meta=dict(energy=ENERGY, m_translational_kg=p[MT], J_driven_axle_kgm2=p[JF], grade_rad=theta,
+                               event_actions={}))
