@@ -1,0 +1,35 @@
+"""Compiled right-hand sides of the solver tests (module level, cached on disk)."""
+
+import numpy as np
+from numba import njit
+
+
+@njit(cache=True)
+def linear(t, y, p, dy):
+    """dy/dt = A y with A = p[:n*n] row by row."""
+    n = y.size
+    for i in range(n):
+        s = 0.0
+        for j in range(n):
+            s += p[i * n + j] * y[j]
+        dy[i] = s
+
+
+@njit(cache=True)
+def below_threshold(t, y, p, g):
+    """Event: y[0] - p[-1] changes sign."""
+    g[0] = y[0] - p[p.size - 1]
+
+
+@njit(cache=True)
+def nan_after(t, y, p, dy):
+    """dy/dt = -y until t = p[0], NaN afterwards."""
+    for i in range(y.size):
+        dy[i] = -y[i] if t <= p[0] else np.nan
+
+
+@njit(cache=True)
+def smooth(t, y, p, dy):
+    """A smooth nonlinear problem: y0' = -y1 (1 + 0.1 sin t) ... (orbit-like)."""
+    dy[0] = y[1]
+    dy[1] = -y[0] - 0.5 * (y[0] * y[0] - 1.0) * y[1] * p[0] + 0.1 * np.cos(t)
