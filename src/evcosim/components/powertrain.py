@@ -19,7 +19,9 @@ U, I and the duty cycles (chopper.py), then the circuit equations give the rates
 Energy integrals (all J, all >= 0 except E_chem): E_chem = int Uoc I dt (chemical
 energy drawn), E_batt_ohmic = int R0 I^2, E_batt_rc = int U0^2/R1, E_conv = int
 P_loss, E_arm_cu = int Ra Ia^2, E_field_cu = int Rf If^2, E_trans = int (Tm wm -
-T_axle w_axle), E_axle_out = int T_axle w_axle (the power bond to the vehicle).
+T_axle w_axle), E_axle_out = int T_axle w_axle (the power bond to the vehicle);
+E_term_out and E_term_in split the terminal energy int U I into discharge and
+charge (regenerated energy), for the summary.
 Magnetic and capacitor energies (outputs E_mag, E_cap) are functions of the states.
 
 Stop events: SOC reaching soc_min or soc_max, and the pack's power limit (the
@@ -40,7 +42,7 @@ from .dc_motor import armature_rate, back_emf, field_rate, torque
 from .transmission import axle_torque
 
 STATES = ("Ia", "If", "U0", "SOC", "E_chem", "E_batt_ohmic", "E_batt_rc", "E_conv",
-          "E_arm_cu", "E_field_cu", "E_trans", "E_axle_out")
+          "E_arm_cu", "E_field_cu", "E_trans", "E_axle_out", "E_term_out", "E_term_in")
 INPUTS = ("gas", "brake", "omega_axle")
 OUTPUTS = ("T_axle", "T_brake_front", "T_brake_rear", "wm", "nm_rpm", "Tm", "Pm", "alpha", "beta",
            "Ua", "Uf", "Ui", "U_batt", "I_batt", "P_batt", "Uoc", "P_chem", "P_conv_loss", "disc",
@@ -121,6 +123,9 @@ def derivatives(t, x, u, p, dx):
     dx[9] = p[RF] * If * If
     dx[10] = Tm * wm - T_axle * u[2]
     dx[11] = T_axle * u[2]
+    P = U * I
+    dx[12] = max(P, 0.0)
+    dx[13] = max(-P, 0.0)
 
 
 @njit(cache=True)
@@ -179,7 +184,7 @@ def build(cfg: dict, *, wheel_radius: float, name: str = "powertrain") -> Subsys
     x0 = np.zeros(len(STATES))
     x0[:4] = m["Ia0_A"], m["If0_A"], b["U0_0_V"], b["soc0"]
     # tolerance scales: 0.01 A, 1 mA field, 1 mV, 1e-9 SOC, 1 J
-    atol = np.array([1e-2, 1e-4, 1e-3, 1e-9] + [1e-1] * 8)
+    atol = np.array([1e-2, 1e-4, 1e-3, 1e-9] + [1e-1] * 10)
     stop = b["on_soc_limit"] == "stop"
     return Subsystem(
         name=name, states=STATES, inputs=INPUTS, outputs=OUTPUTS, units=UNITS, params=p, x0=x0,

@@ -17,7 +17,7 @@ exact energy bookkeeping across the gear). Resisting forces carry the regularise
 sign tanh(V / v_eps) so that the shaft does not turn backwards at standstill.
 
 States [theta_m (rad), wm (rad/s), E_load, E_drive (J)]; input T_axle; outputs omega_axle,
-wm, V, Tload, E_kin.
+wm, V, Tload, E_kin, s (equivalent distance).
 """
 
 from __future__ import annotations
@@ -47,7 +47,7 @@ SCHEMA = Schema("bench", [
 
 STATES = ("theta_m", "wm", "E_load", "E_drive")
 INPUTS = ("T_axle",)
-OUTPUTS = ("omega_axle", "wm", "V", "speed_kmh", "Tload", "E_kin")
+OUTPUTS = ("omega_axle", "wm", "V", "speed_kmh", "Tload", "E_kin", "s")
 ENERGY = (
     ("bond: axle work received", "state", "E_drive", -1),
     ("road load work", "state", "E_load", 1),
@@ -55,7 +55,7 @@ ENERGY = (
 )
 
 UNITS = dict(theta_m="rad", wm="rad/s", E_load="J", E_drive="J", T_axle="N m", omega_axle="rad/s", V="m/s",
-             speed_kmh="km/h", Tload="N m", E_kin="J")
+             speed_kmh="km/h", Tload="N m", E_kin="J", s="m")
 
 M, RHO_CXA, G, F0, FV, FVN, SIN_T, COS_T, FIN, R, IG, ETA, JM, VEPS = range(14)
 
@@ -90,6 +90,7 @@ def outputs(t, x, u, p, v):
     v[3] = 3.6 * V
     v[4] = p[R] * load_force(V, p) / (p[IG] * p[ETA])
     v[5] = 0.5 * p[JM] * wm * wm
+    v[6] = x[0] * p[R] / p[IG]
 
 
 def build(b: dict, *, motor_inertia: float, ratio: float, efficiency: float, name: str = "bench") -> Subsystem:

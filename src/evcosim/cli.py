@@ -1,0 +1,172 @@
+"""Command line: ``evcosim run | plot | list | show | params``.
+
+Bad input prints one line naming the key, file and line and what is allowed, and
+exits 2; a run that ends on a physical limit or a solver failure writes its
+partial results, says why, and exits 1. No tracebacks for either.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from .errors import EvcosimError
+
+SUMMARY_ROWS = [
+    ("top_speed_kmh", "top speed", "km/h"), ("t_0_50kmh_s", "0-50 km/h", "s"),
+    ("t_0_100kmh_s", "0-100 km/h", "s"), ("distance_km", "distance", "km"),
+    ("peak_motor_torque_Nm", "peak motor torque", "N m"), ("peak_motor_power_kW", "peak motor power", "kW"),
+    ("peak_battery_power_kW", "peak battery power", "kW"), ("peak_armature_current_A", "peak armature current", "A"),
+    ("peak_battery_current_A", "peak battery current", "A"),
+    ("battery_voltage_min_V", "battery voltage min", "V"), ("battery_voltage_max_V", "battery voltage max", "V"),
+    ("soc_initial", "SOC initial", "-"), ("soc_final", "SOC final", "-"),
+    ("energy_use_Wh_per_km", "energy use (battery, net)", "Wh/km"),
+    ("regenerated_energy_kWh", "regenerated energy", "kWh"),
+    ("tracking_rms_kmh", "tracking error RMS", "km/h"),
+    ("tracking_share_outside_2kmh", "time outside +-2 km/h", "share"),
+]
+
+
+def _fmt(v):
+    if v is None:
+        return "not reached"
+    if isinstance(v, float):
+        return f"{v:.4g}"
+    return str(v)
+
+
+def print_summary(summary: dict, out=sys.stdout):
+    fig = summary.get("figures", {})
+    print(f"scenario {summary['scenario']['name']}: {summary['status']}"
+          + (f" ({summary['message']})" if summary.get("message") else ""), file=out)
+    for key, label, unit in SUMMARY_ROWS:
+        if key in fig:
+            print(f"  {label:<28} {_fmt(fig[key]):>12} {unit}", file=out)
+    au = summary.get("energy_audit", {})
+    if au:
+        print(f"  {'energy audit residual':<28} {au['relative_residual']:>12.2e} of "
+              f"{au['throughput_J'] / 3.6e6:.4g} kWh throughput", file=out)
+    s = summary["solver"]
+    print(f"  solver {s['method']}: {s['n_steps']} steps ({s['n_rejected']} rejected), {s['n_rhs']} rhs, "
+          f"{s['n_jac']} Jacobians, {s['wall_time_s'] * 1e3:.1f} ms", file=out)
+
+
+def cmd_run(args) -> int:
+    from .results.writer import write_result
+    from .scenarios.build import build_model
+    from .simulate import run_model, solver_options
+
+    model = build_model(args.scenario, args.set)
+    options = solver_options(model.config)
+    method = args.method or model.config["solver"]["method"]
+    result = run_model(model, method=method, options=options)
+    outdir = Path(args.out) if args.out else Path("out") / model.config["scenario"]["name"]
+    fmt = args.format or model.config["output"]["format"]
+    write_result(result, outdir, fmt)
+    if not args.quiet:
+        print_summary(result.summary)
+        print(f"  results in {outdir}/")
+    if args.plot or model.config["output"]["plots"]:
+        from .results.figures import write_figures
+        files = write_figures(result.t, result.columns, result.units, outdir, result.summary)
+        if not args.quiet:
+            print(f"  {len(files)} figures in {outdir}/")
+    if not result.ok:
+        print(f"evcosim: {result.message} (partial results written to {outdir}/)", file=sys.stderr)
+        return 1
+    return 0
+
+
+def cmd_plot(args) -> int:
+    from .results.figures import write_figures
+    from .results.writer import read_result
+    t, cols, units, summary = read_result(args.outdir)
+    files = write_figures(t, cols, units, args.to or args.outdir, summary)
+    for f in files:
+        print(f)
+    return 0
+
+
+def cmd_list(args) -> int:
+    from .cycles import BUILT_IN
+    from .scenarios.loader import built_in_names, load_scenario
+    from .solvers.registry import SOLVERS
+    print("scenarios:")
+    for n in built_in_names():
+        print(f"  {n:<16} {load_scenario(n).raw.get('scenario', {}).get('description', '')}")
+    print("solvers:")
+    for n, cls in SOLVERS.items():
+        print(f"  {n:<16} {'stiff' if getattr(cls, 'stiff', False) else 'non-stiff'}"
+              f"{', compiled loop' if getattr(cls, 'compiled', False) else ''}")
+    print("cycles: " + ", ".join(BUILT_IN))
+    return 0
+
+
+def cmd_show(args) -> int:
+    from .scenarios.loader import built_in_names, built_in_path
+    from .errors import ConfigError
+    if args.scenario not in built_in_names():
+        raise ConfigError(f"no built-in scenario {args.scenario!r}", allowed=", ".join(built_in_names()))
+    sys.stdout.write(built_in_path(args.scenario).read_text())
+    return 0
+
+
+def cmd_params(args) -> int:
+    from .scenarios.build import DRIVERS, VEHICLE_MODELS, COMMON
+    schemas = list(COMMON.values()) + [v[0] for v in VEHICLE_MODELS.values()] + [d[0] for d in DRIVERS.values()]
+    for s in schemas:
+        if args.section and s.section != args.section:
+            continue
+        print(f"[{s.section}]  {s.doc}")
+        for p in s.params:
+            d = p.default if not isinstance(p.default, list) or len(p.default) < 8 else "[...]"
+            print(f"  {p.key:<26} = {d!r:<14} {p.unit:<8} {p.doc}")
+    return 0
+
+
+def parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(prog="evcosim", description="Forward-facing EV simulation")
+    sub = ap.add_subparsers(dest="command")
+    r = sub.add_parser("run", help="run a scenario (default: cycle, UDDS)")
+    r.add_argument("scenario", nargs="?", default="cycle", help="built-in name or TOML file")
+    r.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE",
+                   help="override a scenario value (repeatable)")
+    r.add_argument("--method", help="integrator (overrides solver.method)")
+    r.add_argument("--out", help="output folder (default out/<scenario name>)")
+    r.add_argument("--format", choices=("parquet", "csv"), help="time-series format")
+    r.add_argument("--plot", action="store_true", help="also write the figures")
+    r.add_argument("--quiet", action="store_true", help="print nothing on success")
+    r.set_defaults(func=cmd_run)
+    p = sub.add_parser("plot", help="write the figures of a run folder")
+    p.add_argument("outdir")
+    p.add_argument("--to", help="folder for the PNG files (default: the run folder)")
+    p.set_defaults(func=cmd_plot)
+    sub.add_parser("list", help="built-in scenarios, solvers and cycles").set_defaults(func=cmd_list)
+    s = sub.add_parser("show", help="print a built-in scenario file (to copy and edit)")
+    s.add_argument("scenario")
+    s.set_defaults(func=cmd_show)
+    pa = sub.add_parser("params", help="every parameter with unit, default and meaning")
+    pa.add_argument("section", nargs="?")
+    pa.set_defaults(func=cmd_params)
+    return ap
+
+
+def main(argv=None) -> int:
+    ap = parser()
+    args = ap.parse_args(argv)
+    if not getattr(args, "func", None):
+        ap.print_help()
+        return 2
+    try:
+        return args.func(args)
+    except EvcosimError as exc:
+        print(f"evcosim: error: {exc}", file=sys.stderr)
+        return exc.exit_code
+    except KeyboardInterrupt:
+        print("evcosim: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

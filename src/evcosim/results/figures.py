@@ -1,0 +1,125 @@
+"""The figure set of a run, as PNG files (matplotlib, no screen needed).
+
+Each figure is a function ``fig(t, cols, units, ax, summary) -> bool`` registered in
+``FIGURES``; a figure
+whose signals the run lacks (the bench has no wheel slip) is skipped.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+
+def _find(cols, suffix):
+    for k in cols:
+        if k.endswith(suffix):
+            return k
+    return None
+
+
+def _lines(ax, t, cols, units, names, labels=None):
+    for i, n in enumerate(names):
+        ax.plot(t, cols[n], label=(labels[i] if labels else n))
+    ax.grid(True, alpha=0.3)
+    if len(names) > 1:
+        ax.legend()
+
+
+def _time_plot(names_units, title):
+    def fig(t, cols, units, ax, summary):
+        names = [n for n in names_units if n in cols]
+        if not names:
+            return False
+        _lines(ax, t, cols, units, names)
+        ax.set_xlabel("time [s]")
+        ax.set_ylabel(" / ".join(f"{n.split('.')[-1]} [{units.get(n, '')}]" for n in names))
+        ax.set_title(title)
+        return True
+    return fig
+
+
+def _torque_power(t, cols, units, ax, summary):
+    if "powertrain.nm_rpm" not in cols:
+        return False
+    n = cols["powertrain.nm_rpm"]
+    ax.plot(n, cols["powertrain.Tm"], color="C0")
+    ax.set_xlabel("motor speed [rpm]")
+    ax.set_ylabel("motor torque Tm [N m]", color="C0")
+    ax2 = ax.twinx()
+    ax2.plot(n, cols["powertrain.Pm"] / 1e3, color="C1")
+    ax2.set_ylabel("motor power Pm [kW]", color="C1")
+    ax.grid(True, alpha=0.3)
+    ax.set_title("torque and power against motor speed")
+    return True
+
+
+def _speeds(t, cols, units, ax, summary):
+    v = _find(cols, ".speed_kmh")
+    if v is None:
+        return False
+    ax.plot(t, cols[v], label="vehicle speed")
+    r = (summary or {}).get("parameters", {}).get("vehicle", {}).get("wheel_radius_m")
+    if "vehicle.omega_f" in cols and r:
+        ax.plot(t, cols["vehicle.omega_f"] * r * 3.6, "--", label="driven wheel surface speed (omega r)")
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel("speed [km/h]")
+    ax.grid(True, alpha=0.3)
+    ax.legend()
+    ax.set_title("wheel and vehicle speed")
+    return True
+
+
+def _tracking(t, cols, units, ax, summary):
+    if "driver.v_target" not in cols:
+        return False
+    v = _find(cols, ".speed_kmh")
+    ax.plot(t, cols["driver.v_target"] * 3.6, label="target", color="k", lw=1)
+    ax.plot(t, cols[v], label="actual", color="C0", lw=1)
+    ax.fill_between(t, cols["driver.v_target"] * 3.6 - 2, cols["driver.v_target"] * 3.6 + 2,
+                    color="k", alpha=0.1, label="+-2 km/h")
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel("speed [km/h]")
+    ax.grid(True, alpha=0.3)
+    ax.legend()
+    ax.set_title("cycle: target against actual speed")
+    return True
+
+
+FIGURES = {
+    "torque_power_vs_speed": _torque_power,
+    "currents": _time_plot(["powertrain.Ia", "powertrain.If"], "armature and field current"),
+    "battery_current_voltage": _time_plot(["powertrain.I_batt", "powertrain.U_batt"],
+                                          "battery current and terminal voltage"),
+    "battery_power": _time_plot(["powertrain.P_batt"], "battery power (discharge > 0)"),
+    "soc": _time_plot(["powertrain.SOC"], "state of charge"),
+    "speeds": _speeds,
+    "pedals": _time_plot(["driver.gas", "driver.brake"], "pedal commands"),
+    "duty_cycles": _time_plot(["powertrain.beta", "powertrain.alpha"], "field (beta) and armature (alpha) duty"),
+    "u0": _time_plot(["powertrain.U0"], "battery RC-branch voltage U0"),
+    "motor_torque_power": _time_plot(["powertrain.Tm"], "motor torque"),
+    "cycle_tracking": _tracking,
+}
+
+
+def write_figures(t, cols, units, outdir, summary=None) -> list[Path]:
+    """Write every applicable figure to ``outdir``; returns the files written."""
+    out = Path(outdir)
+    out.mkdir(parents=True, exist_ok=True)
+    files = []
+    for name, fn in FIGURES.items():
+        fig, ax = plt.subplots(figsize=(8, 4.5), dpi=100)
+        try:
+            if fn(t, cols, units, ax, summary):
+                fig.tight_layout()
+                path = out / f"{name}.png"
+                fig.savefig(path)
+                files.append(path)
+        finally:
+            plt.close(fig)
+    return files

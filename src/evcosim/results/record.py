@@ -1,0 +1,158 @@
+"""The result of a run: time series of every state and output, a summary of key
+figures, the energy audit and the solver's statistics.
+
+Columns are named ``subsystem.signal`` (``powertrain.Ia``, ``vehicle.speed_kmh``)
+with units in ``Result.units``; the vehicle's acceleration ``<vehicle>.a_x`` is
+added from the assembled right-hand side. Summary keys carry their unit as suffix
+and are listed in the README.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .. import __version__
+from ..solvers.base import SolveResult
+from .audit import energy_audit
+
+
+@dataclass
+class Result:
+    """One run.
+
+    t : (m,) s; columns : name -> (m,) array; units : name -> unit string;
+    summary : JSON-ready dict; solve : the solver's record; status : "success",
+    "stopped" (a configured stop event), "error" (a physical limit) or "failed"
+    (the solver); message : why it ended early.
+    """
+
+    t: np.ndarray
+    columns: dict
+    units: dict
+    summary: dict
+    solve: SolveResult
+    status: str
+    message: str = ""
+    model: object = field(default=None, repr=False)
+
+    @property
+    def ok(self) -> bool:
+        return self.status in ("success", "stopped")
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        return self.columns[name]
+
+    def to_arrow(self):
+        """A pyarrow Table with ``time_s`` and every column (units in the field metadata)."""
+        import pyarrow as pa
+        fields = [pa.field("time_s", pa.float64(), metadata={"unit": "s"})]
+        arrays = [pa.array(self.t)]
+        for k, col in self.columns.items():
+            fields.append(pa.field(k, pa.float64(), metadata={"unit": self.units.get(k, "")}))
+            arrays.append(pa.array(col))
+        return pa.Table.from_arrays(arrays, schema=pa.schema(fields))
+
+    def raise_for_status(self):
+        """Raise the matching EvcosimError when the run did not end as asked."""
+        from ..errors import PhysicalLimitError, SolverError
+        if self.status == "error":
+            raise PhysicalLimitError(self.message)
+        if self.status == "failed":
+            raise SolverError(self.message, t=self.solve.t_reached, h=self.solve.h_last, partial=self)
+        return self
+
+
+def _first_crossing(t, x, level):
+    idx = np.nonzero(x >= level)[0]
+    if idx.size == 0:
+        return None
+    i = idx[0]
+    if i == 0:
+        return float(t[0])
+    # linear interpolation between the bracketing samples
+    return float(t[i - 1] + (level - x[i - 1]) * (t[i] - t[i - 1]) / (x[i] - x[i - 1]))
+
+
+def build_columns(model, sol: SolveResult):
+    """(columns, units) from the solver's states at the output times."""
+    asm = model.assembly
+    y = sol.y
+    v = asm.output_series(sol.t, y)
+    cols, units = {}, {}
+    for j, n in enumerate(asm.state_names):
+        cols[n] = y[:, j]
+        units[n] = asm.units.get(n, "")
+    for j, n in enumerate(asm.output_names):
+        if n in cols:       # an output that repeats a state keeps one column
+            continue
+        cols[n] = v[:, j]
+        units[n] = asm.units.get(n, "")
+    veh = model.roles["vehicle"]
+    if y.shape[0]:
+        p = asm.params
+        dy = np.empty(asm.n_x)
+        jv = asm.state_names.index(f"{veh}.V") if f"{veh}.V" in asm.state_names else None
+        if jv is not None:
+            acc = np.empty(y.shape[0])
+            for i in range(y.shape[0]):
+                asm.module().rhs(sol.t[i], y[i], p, dy)
+                acc[i] = dy[jv]
+            cols[f"{veh}.a_x"] = acc
+            units[f"{veh}.a_x"] = "m/s^2"
+    return cols, units, v
+
+
+def summarise(model, sol: SolveResult, cols: dict, v: np.ndarray, wall_time_s: float, status: str,
+              message: str) -> dict:
+    """Key figures, audit, settings and statistics of a run (JSON-ready)."""
+    asm = model.assembly
+    pt, veh = model.roles["powertrain"], model.roles["vehicle"]
+    t = sol.t
+    c = lambda n: cols[f"{pt}.{n}"]  # noqa: E731
+    speed = cols[f"{veh}.V"] * 3.6
+    dist = float(cols[f"{veh}.s"][-1] - cols[f"{veh}.s"][0]) if t.size else 0.0
+    e_term = float(c("E_term_out")[-1] - c("E_term_in")[-1]) if t.size else 0.0
+    e_regen = float(c("E_term_in")[-1]) if t.size else 0.0
+    figures = {}
+    if t.size:
+        figures = dict(
+            peak_motor_torque_Nm=float(np.max(np.abs(c("Tm")))),
+            peak_motor_power_kW=float(np.max(c("Pm")) / 1e3),
+            peak_regen_motor_power_kW=float(max(-np.min(c("Pm")), 0.0) / 1e3),
+            peak_battery_power_kW=float(np.max(c("P_batt")) / 1e3),
+            peak_armature_current_A=float(np.max(np.abs(c("Ia")))),
+            peak_battery_current_A=float(np.max(np.abs(c("I_batt")))),
+            battery_voltage_min_V=float(np.min(c("U_batt"))),
+            battery_voltage_max_V=float(np.max(c("U_batt"))),
+            soc_initial=float(c("SOC")[0]),
+            soc_final=float(c("SOC")[-1]),
+            distance_km=dist / 1e3,
+            top_speed_kmh=float(np.max(speed)),
+            t_0_50kmh_s=_first_crossing(t, speed, 50.0),
+            t_0_100kmh_s=_first_crossing(t, speed, 100.0),
+            battery_energy_net_kWh=e_term / 3.6e6,
+            energy_use_Wh_per_km=(e_term / 3600.0) / (dist / 1e3) if dist > 1.0 else None,
+            regenerated_energy_kWh=e_regen / 3.6e6,
+        )
+        if model.cycle is not None:
+            err = speed - cols["driver.v_target"] * 3.6
+            figures.update(tracking_rms_kmh=float(np.sqrt(np.mean(err ** 2))),
+                           tracking_max_abs_kmh=float(np.max(np.abs(err))),
+                           tracking_share_outside_2kmh=float(np.mean(np.abs(err) > 2.0)))
+    audit = energy_audit(asm, sol.y, v) if t.size else {}
+    sc = model.scenario
+    return dict(
+        evcosim_version=__version__,
+        scenario=dict(name=model.config["scenario"]["name"], source=sc.source, overrides=sc.overrides,
+                      cycle=model.cycle.name if model.cycle is not None else None),
+        status=status, message=message, t_end_s=model.t_end, t_reached_s=float(sol.t_reached),
+        figures=figures,
+        energy_audit=audit,
+        solver=dict(method=sol.solver, status=sol.status, message=sol.message, **sol.stats.as_dict()),
+        wall_time_s=wall_time_s,
+        parameters=model.config,
+        derived_parameters={s.name: {k: v for k, v in s.meta.items() if k not in ("energy", "event_actions")}
+                            for s in asm.subsystems},
+    )

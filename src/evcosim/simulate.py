@@ -1,0 +1,74 @@
+"""The facade: ``simulate(scenario) -> Result``.
+
+It only wires the stages: build the model from the scenario, take the integrator
+from the registry, solve, evaluate outputs and the energy audit, summarise.
+Physical stop events end the run as the scenario says ("stop": a normal end;
+"error": a physical limit, reported with its time and the quantity); a solver
+failure keeps the partial results and says where and why.
+"""
+
+from __future__ import annotations
+
+import time
+
+
+from .results.record import Result, build_columns, summarise
+from .scenarios.build import Model, build_model
+from .scenarios.loader import Scenario
+from .solvers.base import SolverOptions
+from .solvers.registry import get_solver
+
+
+def solver_options(cfg: dict) -> SolverOptions:
+    s = cfg["solver"]
+    return SolverOptions(rtol=s["rtol"], atol=s["atol"], h=s["h_s"] or None,
+                         max_step=s["max_step_s"] or None, first_step=s["first_step_s"] or None)
+
+
+def run_model(model: Model, *, method: str | None = None, options: SolverOptions | None = None) -> Result:
+    """Integrate a built model and assemble its Result."""
+    method = method or model.config["solver"]["method"]
+    options = options or solver_options(model.config)
+    solver = get_solver(method)
+    problem = model.assembly.problem()
+    t0 = time.perf_counter()
+    sol = solver.solve(problem, model.t_eval, options)
+    status, message = "success", ""
+    if sol.status == "event":
+        action = model.event_actions.get(sol.event, "error")
+        status = "stopped" if action == "stop" else "error"
+        message = f"t = {sol.t_reached:.6g} s: {sol.message}"
+    elif sol.status == "failed":
+        status = "failed"
+        message = (f"the integrator {method} failed at t = {sol.t_reached:.6g} s "
+                   f"(last step {sol.h_last:.3g} s): {sol.message}")
+    cols, units, v = build_columns(model, sol)
+    if sol.event and sol.event.endswith("power_limit") and sol.t.size:
+        pt = model.roles["powertrain"]
+        asked = (cols[f"{pt}.Ua"][-1] * cols[f"{pt}.Ia"][-1] + cols[f"{pt}.Uf"][-1] * cols[f"{pt}.If"][-1]
+                 + cols[f"{pt}.P_conv_loss"][-1])
+        message += f"; power asked {asked / 1e3:.1f} kW at the converter"
+    wall = time.perf_counter() - t0
+    summary = summarise(model, sol, cols, v, wall, status, message)
+    return Result(t=sol.t, columns=cols, units=units, summary=summary, solve=sol, status=status,
+                  message=message, model=model)
+
+
+def simulate(scenario: Scenario | str = "cycle", overrides: list[str] | None = None, *,
+             method: str | None = None, **solver_kwargs) -> Result:
+    """Run a scenario (a built-in name, a TOML path or a loaded Scenario).
+
+    ``overrides`` are ``section.key=value`` strings; ``method`` and keyword solver
+    options (rtol, atol, h, max_step, first_step) override the scenario's [solver].
+    """
+    model = build_model(scenario, overrides)
+    options = solver_options(model.config)
+    for k, v in solver_kwargs.items():
+        if not hasattr(options, k):
+            from .errors import ConfigError
+            raise ConfigError(f"unknown solver option {k!r}", allowed=", ".join(options.__dict__))
+        setattr(options, k, v)
+    return run_model(model, method=method, options=options)
+
+
+__all__ = ["simulate", "run_model", "Result"]
