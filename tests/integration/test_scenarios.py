@@ -1,0 +1,119 @@
+"""The coupled model on the built-in scenarios: audit, rest, regeneration, tracking."""
+
+import numpy as np
+import pytest
+
+from evcosim.scenarios.loader import built_in_names
+from evcosim.simulate import simulate
+
+AUDIT_LIMIT = 1e-3   # 0.1 % of the energy throughput, with the default solver
+
+
+@pytest.fixture(scope="module")
+def runs():
+    return {}
+
+
+def _run(runs, name, *overrides):
+    key = (name, overrides)
+    if key not in runs:
+        runs[key] = simulate(name, list(overrides))
+    return runs[key]
+
+
+@pytest.mark.parametrize("name", built_in_names())
+def test_energy_audit_closes_on_every_built_in_scenario(runs, name):
+    r = _run(runs, name)
+    assert r.status == "success", r.message
+    au = r.summary["energy_audit"]
+    assert au["throughput_J"] > 1e5
+    assert au["relative_residual"] < AUDIT_LIMIT, au
+    # each subsystem's own balance (with the axle bond) closes too
+    for sub, res in au["per_subsystem_residual_J"].items():
+        assert abs(res) < AUDIT_LIMIT * au["throughput_J"], (sub, res)
+
+
+@pytest.mark.parametrize("cycle", ["hwfet", "us06", "wltc3b", "nedc"])
+def test_every_shipped_cycle_runs_and_books_energy(runs, cycle):
+    r = _run(runs, "cycle", f"driver.cycle={cycle}")
+    assert r.status == "success", r.message
+    assert r.summary["energy_audit"]["relative_residual"] < AUDIT_LIMIT
+    assert r.summary["figures"]["tracking_share_outside_2kmh"] < 0.10
+
+
+def test_zero_pedal_stays_at_rest():
+    r = simulate("full-throttle", ["pedals.schedule=table", "pedals.points=[[0.0, 0.0, 0.0]]"])
+    assert r.ok
+    assert np.max(np.abs(r["vehicle.V"])) < 1e-9
+    assert abs(r["vehicle.s"][-1]) < 1e-9
+    assert np.max(np.abs(r["powertrain.Ia"])) < 1e-9
+
+
+def test_full_throttle_figures_are_physical(runs):
+    r = _run(runs, "full-throttle")
+    f = r.summary["figures"]
+    # the source quotes 85 kW maximum pack power (Uoc^2 / 4 R0 at full charge)
+    uoc = 88 * 4.1930
+    assert f["peak_battery_power_kW"] < uoc ** 2 / (4 * 0.396) / 1e3
+    assert f["peak_battery_power_kW"] > 60
+    assert f["soc_final"] < f["soc_initial"]
+    assert f["t_0_50kmh_s"] is not None and 3 < f["t_0_50kmh_s"] < 10
+    assert np.all(np.diff(r["vehicle.s"]) >= -1e-12)
+
+
+def test_low_mu_launch_spins_the_wheel(runs):
+    r = _run(runs, "full-throttle", "vehicle.mu=0.2")
+    assert r.ok
+    slip = r["vehicle.slip"]
+    assert np.max(slip) > 0.3                        # the wheel spins
+    fz = r["vehicle.Fz_front"]
+    assert np.all(np.abs(r["vehicle.Fx"]) <= 0.2 * fz * (1 + 1e-9))   # never more than the road takes
+    assert r.summary["energy_audit"]["terms_J"]["vehicle: tyre slip loss"] > \
+        10 * _run(runs, "full-throttle").summary["energy_audit"]["terms_J"]["vehicle: tyre slip loss"]
+
+
+def _braking_mask(r):
+    return (r["driver.brake"] > 0.1) & (r["vehicle.speed_kmh"] > 15.0)
+
+
+def test_soc_rises_while_braking_with_the_regenerative_law(runs):
+    r = _run(runs, "pedal-cycle")
+    m = _braking_mask(r)
+    assert m.sum() > 100
+    dsoc = np.gradient(r["powertrain.SOC"], r.t)
+    assert np.all(dsoc[m] > 0)
+    assert np.all(r["powertrain.I_batt"][m] < 0)     # the pack charges
+    assert r.summary["figures"]["regenerated_energy_kWh"] > 0.005
+
+
+def test_soc_falls_while_braking_with_the_source_law(runs):
+    """The source's alpha < 0 reverses the armature voltage (plugging): the pack
+    discharges while the car brakes."""
+    r = _run(runs, "pedal-cycle", "controller.pedal_law=source")
+    assert r.ok, r.message
+    m = _braking_mask(r)
+    assert m.sum() > 100
+    assert np.all(r["powertrain.alpha"][m] < 0)
+    dsoc = np.gradient(r["powertrain.SOC"], r.t)
+    assert np.all(dsoc[m] < 0)
+    regen = _run(runs, "pedal-cycle").summary["energy_audit"]["terms_J"]
+    plug = r.summary["energy_audit"]["terms_J"]
+    # the audit shows the difference: plugging burns more in the armature
+    assert plug["powertrain: armature copper loss"] > regen["powertrain: armature copper loss"]
+
+
+def test_cycle_driver_tracks_udds_within_the_band(runs):
+    r = _run(runs, "cycle")
+    f = r.summary["figures"]
+    assert f["tracking_share_outside_2kmh"] <= 0.05
+    assert f["distance_km"] == pytest.approx(11.99, rel=0.01)   # UDDS is 7.45 mi
+    assert f["energy_use_Wh_per_km"] > 50
+
+
+def test_soc_limit_stops_or_errors_as_configured():
+    r = simulate("full-throttle", ["battery.soc0=0.001", "battery.soc_min=0.0", "battery.on_soc_limit=stop"])
+    assert r.status == "stopped"
+    assert r["powertrain.SOC"][-1] == pytest.approx(0.0, abs=1e-6)
+    assert r.t[-1] < 10.0
+    r = simulate("full-throttle", ["battery.soc0=0.001", "battery.soc_min=0.0"])
+    assert r.status == "error" and "soc_min" in r.message and "t = " in r.message
