@@ -1,0 +1,510 @@
+"""Compiled equations of motion: tree dynamics by composite accumulation, reduction by R_z.
+
+Each body's Newton-Euler equations about the global origin read M̄_k Ż_k = Q̄_k with
+
+    M̄_k = [ m I,  -m g̃ ;  m g̃,  J_G - m g̃ g̃ ]
+    Q̄_k = [ f + m (ġ x ω) ;  n_O - ω x J_G ω + m g x (ġ x ω) ]
+
+(g the global centre of mass, ~ the skew matrix, n_O = n_G + g x f the moment of the
+applied forces about the origin). The principle of virtual power over the tree gives
+M_z z̈ = Q_z with M_z = R_dᵀ Tᵀ M̄ T R_d and Q_z = R_dᵀ Tᵀ (Q̄ - M̄ T D). T (the path
+matrix) is never formed: a backward sweep accumulates composite inertias and forces
+
+    M^Σ_k = M̄_k + Σ_children M^Σ_c,    P^Σ_k = (Q̄_k - M̄_k E_k) + Σ_children P^Σ_c,
+
+(E_k = (T D)_k from :func:`~evcosim.multibody.kinematics.forward_bias`) and then
+M_z(k, l) = B_kᵀ M^Σ_l B_l for k an ancestor of l (zero off the common path) and
+Q_z(k) = B_kᵀ P^Σ_k: the composite rigid-body algorithm in an origin-fixed frame.
+Joint springs and applied joint forces add directly to Q_z of their coordinate.
+
+The loops enter through the second velocity transformation ż = R_z ż_i + s_v,
+z̈ = R_z z̈_i + S_c, which reduces the tree equations to the independent accelerations
+
+    (R_zᵀ M_z R_z) z̈_i = R_zᵀ (Q_z - M_z S_c),
+
+symmetric positive definite and solved by Cholesky. The products with R_z skip its
+zeros (R_z of a car is mostly zeros: each corner's dependent coordinates depend on
+that corner's independent ones only).
+
+One evaluation (:func:`rhs_kernel`): forward sweep of positions, constraint Jacobian
+and LU of Φ_zd, R_z and ż, forward sweeps of twists and velocity terms, S_c, body
+forces, backward accumulation, M_z and Q_z, reduction and Cholesky. ẏ = [ż; z̈_i].
+Optional Baumgarte-type position stabilisation adds -α Φ_zd⁻¹ Φ to ż_d (first
+order: Φ̇ = -α Φ along the integrated positions; the velocities that enter the
+dynamics stay those of the exact velocity transformation).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from .compile import (BODY_W, H_ALPHA, H_BODY, H_GX, H_GY, H_GZ, H_JF, H_JS, H_NI, H_NJF, H_NJS,
+                      H_NM, H_NN, H_NOB, H_NOC, H_NODEI, H_NODEM, H_NSPR, H_NW, H_NWORK, H_NZ,
+                      H_OB, H_OC, H_PART, H_UCONST, H_NU, H_SDATA, H_SPR, H_W_B, H_W_E, H_W_LU, H_W_MS, H_W_Mb,
+                      H_W_Mi, H_W_Mz, H_W_PS, H_W_Qb, H_W_Qi, H_W_Qz, H_W_R, H_W_Rz, H_W_Sc,
+                      H_W_T9, H_W_W, H_W_Z, H_W_ext, H_W_phi, H_W_piv, H_W_r, H_W_t1, H_W_t2,
+                      H_W_zd, H_W_zdd, H_WR, H_WSIZE, JF_W, JS_W, NODEI_W, NODEM_W, OUT_PER_BODY,
+                      SPR_W, WR_W)
+from .kinematics import (constraint_residual, factor_dependent, forward_positions,
+                         forward_velocities, kinematics, lu_solve, point_global, point_velocity,
+                         velocity_transform)
+
+
+@njit(cache=True)
+def _o(p, h):
+    return int(p[h])
+
+
+@njit(cache=True)
+def interp_ext(tab, n, x):
+    """Piecewise linear y(x) through tab = [x_0..x_{n-1}, y_0..y_{n-1}], end slopes beyond."""
+    if x <= tab[0]:
+        j = 0
+    elif x >= tab[n - 1]:
+        j = n - 2
+    else:
+        j = np.searchsorted(tab[:n], x) - 1
+        if j > n - 2:
+            j = n - 2
+    x0, x1 = tab[j], tab[j + 1]
+    y0, y1 = tab[n + j], tab[n + j + 1]
+    return y0 + (y1 - y0) * (x - x0) / (x1 - x0)
+
+
+@njit(cache=True)
+def _add_force(Qb, node, P, f0, f1, f2):
+    if node < 0:
+        return
+    q = 6 * node
+    Qb[q] += f0
+    Qb[q + 1] += f1
+    Qb[q + 2] += f2
+    Qb[q + 3] += P[1] * f2 - P[2] * f1
+    Qb[q + 4] += P[2] * f0 - P[0] * f2
+    Qb[q + 5] += P[0] * f1 - P[1] * f0
+
+
+@njit(cache=True)
+def spring_state(p, ws, i, Pa, Pb, Va, Vb):
+    """Length L [m], rate dL/dt [m/s] and tension T [N] of spring i (points into Pa..Vb)."""
+    S = p[_o(p, H_SPR) + SPR_W * i:]
+    R = ws[_o(p, H_W_R):]
+    r = ws[_o(p, H_W_r):]
+    Z = ws[_o(p, H_W_Z):]
+    na, nb = int(S[0]), int(S[1])
+    point_global(R, r, na, S[2:5], Pa)
+    point_global(R, r, nb, S[5:8], Pb)
+    point_velocity(Z, na, Pa, Va)
+    point_velocity(Z, nb, Pb, Vb)
+    d0, d1, d2 = Pa[0] - Pb[0], Pa[1] - Pb[1], Pa[2] - Pb[2]
+    L = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
+    Ld = 0.0
+    if L > 0.0:
+        Ld = (d0 * (Va[0] - Vb[0]) + d1 * (Va[1] - Vb[1]) + d2 * (Va[2] - Vb[2])) / L
+    x = L - S[10]
+    sd = p[_o(p, H_SDATA):]
+    if S[12] >= 0:
+        Te = interp_ext(sd[int(S[12]):], int(S[13]), x)
+    else:
+        Te = S[8] * x
+    if S[14] >= 0:
+        Td = interp_ext(sd[int(S[14]):], int(S[15]), Ld)
+    else:
+        Td = S[9] * Ld
+    return L, Ld, S[11] + Te, Td
+
+
+@njit(cache=True)
+def body_forces(p, t, u, ws, use_ext):
+    """M̄ (nn, 6, 6) and Q̄ (nn, 6) of every node, with gravity, springs, applied wrenches
+    and (use_ext) the external wrenches stored in W_ext. Returns the power of the
+    non-conservative body forces (dampers, wrenches) [W]."""
+    nn = _o(p, H_NN)
+    NM = p[_o(p, H_NODEM):]
+    R = ws[_o(p, H_W_R):]
+    r = ws[_o(p, H_W_r):]
+    Z = ws[_o(p, H_W_Z):]
+    Mb = ws[_o(p, H_W_Mb):]
+    Qb = ws[_o(p, H_W_Qb):]
+    gx, gy, gz = p[H_GX], p[H_GY], p[H_GZ]
+    for k in range(nn):
+        q, mo = 6 * k, 36 * k
+        for i in range(36):
+            Mb[mo + i] = 0.0
+        for i in range(6):
+            Qb[q + i] = 0.0
+        mm = NM[NODEM_W * k:]
+        m = mm[0]
+        if m == 0.0 and mm[4] == 0.0 and mm[8] == 0.0 and mm[12] == 0.0:
+            continue
+        Rk = R[9 * k:]
+        c0, c1, c2 = mm[1], mm[2], mm[3]
+        g0 = r[3 * k] + Rk[0] * c0 + Rk[1] * c1 + Rk[2] * c2
+        g1 = r[3 * k + 1] + Rk[3] * c0 + Rk[4] * c1 + Rk[5] * c2
+        g2 = r[3 * k + 2] + Rk[6] * c0 + Rk[7] * c1 + Rk[8] * c2
+        # J_G = R J Rᵀ
+        JG = ws[_o(p, H_W_T9):]
+        for i in range(3):
+            for j in range(3):
+                s = 0.0
+                for a in range(3):
+                    ra = Rk[3 * i + a]
+                    if ra != 0.0:
+                        s += ra * (mm[4 + 3 * a] * Rk[3 * j] + mm[5 + 3 * a] * Rk[3 * j + 1]
+                                   + mm[6 + 3 * a] * Rk[3 * j + 2])
+                JG[3 * i + j] = s
+        gg = g0 * g0 + g1 * g1 + g2 * g2
+        gv = (g0, g1, g2)
+        for i in range(3):
+            Mb[mo + 7 * i] = m
+            for j in range(3):
+                Mb[mo + 6 * (3 + i) + 3 + j] = JG[3 * i + j] + m * ((gg if i == j else 0.0) - gv[i] * gv[j])
+        # m g̃ (lower left) and -m g̃ (upper right)
+        Mb[mo + 6 * 3 + 1] = -m * g2
+        Mb[mo + 6 * 3 + 2] = m * g1
+        Mb[mo + 6 * 4 + 0] = m * g2
+        Mb[mo + 6 * 4 + 2] = -m * g0
+        Mb[mo + 6 * 5 + 0] = -m * g1
+        Mb[mo + 6 * 5 + 1] = m * g0
+        for i in range(3):
+            for j in range(3):
+                Mb[mo + 6 * j + 3 + i] = Mb[mo + 6 * (3 + i) + j]
+        s0, s1, s2 = Z[q], Z[q + 1], Z[q + 2]
+        w0, w1, w2 = Z[q + 3], Z[q + 4], Z[q + 5]
+        gd0 = s0 + w1 * g2 - w2 * g1
+        gd1 = s1 + w2 * g0 - w0 * g2
+        gd2 = s2 + w0 * g1 - w1 * g0
+        h0 = gd1 * w2 - gd2 * w1
+        h1 = gd2 * w0 - gd0 * w2
+        h2 = gd0 * w1 - gd1 * w0
+        Jw0 = JG[0] * w0 + JG[1] * w1 + JG[2] * w2
+        Jw1 = JG[3] * w0 + JG[4] * w1 + JG[5] * w2
+        Jw2 = JG[6] * w0 + JG[7] * w1 + JG[8] * w2
+        f0, f1, f2 = m * gx, m * gy, m * gz
+        Qb[q] = f0 + m * h0
+        Qb[q + 1] = f1 + m * h1
+        Qb[q + 2] = f2 + m * h2
+        Qb[q + 3] = (g1 * f2 - g2 * f1) - (w1 * Jw2 - w2 * Jw1) + m * (g1 * h2 - g2 * h1)
+        Qb[q + 4] = (g2 * f0 - g0 * f2) - (w2 * Jw0 - w0 * Jw2) + m * (g2 * h0 - g0 * h2)
+        Qb[q + 5] = (g0 * f1 - g1 * f0) - (w0 * Jw1 - w1 * Jw0) + m * (g0 * h1 - g1 * h0)
+    power = 0.0
+    scratch = ws[_o(p, H_W_T9):]
+    Pa, Pb, Va, Vb = scratch[0:3], scratch[3:6], scratch[6:9], scratch[9:12]
+    for i in range(_o(p, H_NSPR)):
+        S = p[_o(p, H_SPR) + SPR_W * i:]
+        L, Ld, Te, Td = spring_state(p, ws, i, Pa, Pb, Va, Vb)
+        power -= Td * Ld
+        if L > 0.0:
+            tt = (Te + Td) / L
+            d0, d1, d2 = (Pa[0] - Pb[0]) * tt, (Pa[1] - Pb[1]) * tt, (Pa[2] - Pb[2]) * tt
+            _add_force(Qb, int(S[0]), Pa, -d0, -d1, -d2)
+            _add_force(Qb, int(S[1]), Pb, d0, d1, d2)
+    for i in range(_o(p, H_NW)):
+        W = p[_o(p, H_WR) + WR_W * i:]
+        node, i0 = int(W[0]), int(W[5])
+        point_global(R, r, node, W[1:4], Pa)
+        point_velocity(Z, node, Pa, Va)
+        F0, F1, F2, M0, M1, M2 = u[i0], u[i0 + 1], u[i0 + 2], u[i0 + 3], u[i0 + 4], u[i0 + 5]
+        if W[4] > 0.5:
+            Rk = R[9 * node:]
+            F0, F1, F2 = (Rk[0] * F0 + Rk[1] * F1 + Rk[2] * F2, Rk[3] * F0 + Rk[4] * F1 + Rk[5] * F2,
+                          Rk[6] * F0 + Rk[7] * F1 + Rk[8] * F2)
+            M0, M1, M2 = (Rk[0] * M0 + Rk[1] * M1 + Rk[2] * M2, Rk[3] * M0 + Rk[4] * M1 + Rk[5] * M2,
+                          Rk[6] * M0 + Rk[7] * M1 + Rk[8] * M2)
+        _add_force(Qb, node, Pa, F0, F1, F2)
+        q = 6 * node
+        Qb[q + 3] += M0
+        Qb[q + 4] += M1
+        Qb[q + 5] += M2
+        power += F0 * Va[0] + F1 * Va[1] + F2 * Va[2] + M0 * Z[q + 3] + M1 * Z[q + 4] + M2 * Z[q + 5]
+    if use_ext:
+        X = ws[_o(p, H_W_ext):]
+        for i in range(6 * nn):
+            Qb[i] += X[i]
+    return power
+
+
+@njit(cache=True)
+def tree_equations(p, t, z, u, ws):
+    """Composite accumulation, then M_z (nz, nz) and Q_z (nz,); returns the power of the
+    joint dampers and applied joint forces [W]."""
+    nn, nz = _o(p, H_NN), _o(p, H_NZ)
+    NI = p[_o(p, H_NODEI):]
+    B = ws[_o(p, H_W_B):]
+    E = ws[_o(p, H_W_E):]
+    Mb = ws[_o(p, H_W_Mb):]
+    Qb = ws[_o(p, H_W_Qb):]
+    MS = ws[_o(p, H_W_MS):]
+    PS = ws[_o(p, H_W_PS):]
+    Mz = ws[_o(p, H_W_Mz):]
+    Qz = ws[_o(p, H_W_Qz):]
+    zd = ws[_o(p, H_W_zd):]
+    for k in range(nn):
+        mo, q = 36 * k, 6 * k
+        for i in range(36):
+            MS[mo + i] = Mb[mo + i]
+        for i in range(6):
+            s = Qb[q + i]
+            for j in range(6):
+                s -= Mb[mo + 6 * i + j] * E[q + j]
+            PS[q + i] = s
+    for k in range(nn - 1, -1, -1):
+        par = int(NI[k * NODEI_W])
+        if par >= 0:
+            for i in range(36):
+                MS[36 * par + i] += MS[36 * k + i]
+            for i in range(6):
+                PS[6 * par + i] += PS[6 * k + i]
+    for i in range(nz * nz):
+        Mz[i] = 0.0
+    F = ws[_o(p, H_W_T9):]
+    for l in range(nn):
+        cl = int(NI[l * NODEI_W + 2])
+        if cl < 0:
+            continue
+        mo, bl = 36 * l, 6 * l
+        for i in range(6):
+            s = 0.0
+            for j in range(6):
+                s += MS[mo + 6 * i + j] * B[bl + j]
+            F[i] = s
+        s = 0.0
+        for i in range(6):
+            s += B[bl + i] * PS[bl + i]
+        Qz[cl] = s
+        k = l
+        while k >= 0:
+            ck = int(NI[k * NODEI_W + 2])
+            if ck >= 0:
+                bk = 6 * k
+                s = 0.0
+                for i in range(6):
+                    s += B[bk + i] * F[i]
+                Mz[ck * nz + cl] = s
+                Mz[cl * nz + ck] = s
+            k = int(NI[k * NODEI_W])
+    power = 0.0
+    JS = p[_o(p, H_JS):]
+    for i in range(_o(p, H_NJS)):
+        c = int(JS[JS_W * i])
+        fd = JS[JS_W * i + 2] * zd[c]
+        Qz[c] += -JS[JS_W * i + 1] * (z[c] - JS[JS_W * i + 3]) - fd
+        power -= fd * zd[c]
+    JF = p[_o(p, H_JF):]
+    for i in range(_o(p, H_NJF)):
+        c = int(JF[JF_W * i])
+        f = u[int(JF[JF_W * i + 1])]
+        Qz[c] += f
+        power += f * zd[c]
+    return power
+
+
+@njit(cache=True)
+def reduce_and_solve(p, ws):
+    """z̈_i from (R_zᵀ M_z R_z) z̈_i = R_zᵀ (Q_z - M_z S_c); into W_Qi. False if the
+    reduced mass matrix is not positive definite."""
+    nz, ni = _o(p, H_NZ), _o(p, H_NI)
+    Mz = ws[_o(p, H_W_Mz):]
+    Qz = ws[_o(p, H_W_Qz):]
+    Rz = ws[_o(p, H_W_Rz):]
+    Sc = ws[_o(p, H_W_Sc):]
+    W = ws[_o(p, H_W_W):]
+    Mi = ws[_o(p, H_W_Mi):]
+    Qi = ws[_o(p, H_W_Qi):]
+    tq = ws[_o(p, H_W_t1):]
+    for i in range(nz * ni):
+        W[i] = 0.0
+    for b in range(nz):
+        for j in range(ni):
+            rr = Rz[b * ni + j]
+            if rr != 0.0:
+                for a in range(nz):
+                    mab = Mz[a * nz + b]
+                    if mab != 0.0:
+                        W[a * ni + j] += mab * rr
+    for i in range(ni * ni):
+        Mi[i] = 0.0
+    for a in range(nz):
+        for i in range(ni):
+            rr = Rz[a * ni + i]
+            if rr != 0.0:
+                for j in range(i, ni):
+                    Mi[i * ni + j] += rr * W[a * ni + j]
+    for a in range(nz):
+        s = Qz[a]
+        for b in range(nz):
+            sb = Sc[b]
+            if sb != 0.0:
+                s -= Mz[a * nz + b] * sb
+        tq[a] = s
+    for i in range(ni):
+        Qi[i] = 0.0
+    for a in range(nz):
+        ta = tq[a]
+        for i in range(ni):
+            rr = Rz[a * ni + i]
+            if rr != 0.0:
+                Qi[i] += rr * ta
+    # Cholesky (upper triangle holds Mi), L stored in the lower triangle
+    for j in range(ni):
+        s = Mi[j * ni + j]
+        for k in range(j):
+            s -= Mi[j * ni + k] * Mi[j * ni + k]
+        if not s > 0.0:
+            return False
+        d = math.sqrt(s)
+        Mi[j * ni + j] = d
+        for i in range(j + 1, ni):
+            s = Mi[j * ni + i]
+            for k in range(j):
+                s -= Mi[i * ni + k] * Mi[j * ni + k]
+            Mi[i * ni + j] = s / d
+    for i in range(ni):
+        s = Qi[i]
+        for k in range(i):
+            s -= Mi[i * ni + k] * Qi[k]
+        Qi[i] = s / Mi[i * ni + i]
+    for i in range(ni - 1, -1, -1):
+        s = Qi[i]
+        for k in range(i + 1, ni):
+            s -= Mi[k * ni + i] * Qi[k]
+        Qi[i] = s / Mi[i * ni + i]
+    return True
+
+
+@njit(cache=True)
+def full_accelerations(p, ws):
+    """z̈ = R_z z̈_i + S_c into W_zdd (after :func:`reduce_and_solve`)."""
+    nz, ni = _o(p, H_NZ), _o(p, H_NI)
+    Rz = ws[_o(p, H_W_Rz):]
+    Sc = ws[_o(p, H_W_Sc):]
+    Qi = ws[_o(p, H_W_Qi):]
+    zdd = ws[_o(p, H_W_zdd):]
+    for a in range(nz):
+        s = Sc[a]
+        for j in range(ni):
+            rr = Rz[a * ni + j]
+            if rr != 0.0:
+                s += rr * Qi[j]
+        zdd[a] = s
+
+
+@njit(cache=True)
+def rhs_kernel(t, x, u, p, dx, ws, use_ext):
+    """One evaluation of ẏ = [ż; z̈_i] (plus the non-conservative power if the model has
+    a work state). Returns False if the reduced mass matrix is not positive definite."""
+    nz, ni, nm = _o(p, H_NZ), _o(p, H_NI), _o(p, H_NM)
+    z = x[:nz]
+    zdi = x[nz:nz + ni]
+    kinematics(p, t, z, zdi, ws)
+    pw = body_forces(p, t, u, ws, use_ext)
+    pw += tree_equations(p, t, z, u, ws)
+    ok = reduce_and_solve(p, ws)
+    zd = ws[_o(p, H_W_zd):]
+    Qi = ws[_o(p, H_W_Qi):]
+    if not ok:
+        for i in range(dx.size):
+            dx[i] = np.nan
+        return False
+    for i in range(nz):
+        dx[i] = zd[i]
+    for i in range(ni):
+        dx[nz + i] = Qi[i]
+    alpha = p[H_ALPHA]
+    if alpha > 0.0 and nm > 0:
+        phi = ws[_o(p, H_W_phi):]
+        constraint_residual(p, t, z, ws, phi)
+        b = ws[_o(p, H_W_t2):]
+        for i in range(nm):
+            b[i] = -alpha * phi[i]
+        lu_solve(ws[_o(p, H_W_LU):], nm, ws[_o(p, H_W_piv):], b)
+        part = p[_o(p, H_PART):]
+        for i in range(nm):
+            dx[int(part[i])] += b[i]
+    if _o(p, H_NWORK) > 0:
+        # power of the constraint forces (non-zero for driven coordinates): ż.(M_z z̈ - Q_z)
+        full_accelerations(p, ws)
+        Mz = ws[_o(p, H_W_Mz):]
+        Qz = ws[_o(p, H_W_Qz):]
+        zdd = ws[_o(p, H_W_zdd):]
+        for a in range(nz):
+            s = -Qz[a]
+            for b2 in range(nz):
+                s += Mz[a * nz + b2] * zdd[b2]
+            pw += zd[a] * s
+        dx[nz + ni] = pw
+    return True
+
+
+@njit(cache=True)
+def new_workspace(p):
+    ws = np.empty(int(p[H_WSIZE]))
+    X = ws[_o(p, H_W_ext):]
+    for i in range(6 * _o(p, H_NN)):
+        X[i] = 0.0
+    return ws
+
+
+@njit(cache=True)
+def derivatives(t, x, u, p, dx):
+    """Subsystem derivatives: ẏ = [ż; z̈_i] for any compiled model ``p``."""
+    ws = new_workspace(p)
+    rhs_kernel(t, x, u, p, dx, ws, False)
+
+
+@njit(cache=True)
+def outputs_kernel(t, x, u, p, v, ws):
+    """Positions and speeds of the output coordinates, then per output body the origin
+    position (3), rotation matrix (9, row-major), origin velocity (3), angular velocity (3)."""
+    nz, ni = _o(p, H_NZ), _o(p, H_NI)
+    z = x[:nz]
+    forward_positions(p, z, ws)
+    factor_dependent(p, t, ws)
+    velocity_transform(p, t, x[nz:nz + ni], ws)
+    zd = ws[_o(p, H_W_zd):]
+    forward_velocities(p, zd, ws)
+    OC = p[_o(p, H_OC):]
+    k = 0
+    for i in range(_o(p, H_NOC)):
+        c = int(OC[i])
+        v[k] = z[c]
+        v[k + 1] = zd[c]
+        k += 2
+    OB = p[_o(p, H_OB):]
+    BD = p[_o(p, H_BODY):]
+    R = ws[_o(p, H_W_R):]
+    r = ws[_o(p, H_W_r):]
+    Z = ws[_o(p, H_W_Z):]
+    for i in range(_o(p, H_NOB)):
+        bi = int(OB[i])
+        node = int(BD[BODY_W * bi])
+        cp = BD[BODY_W * bi + 1:BODY_W * bi + 4]
+        Rk = R[9 * node:]
+        o = k + i * OUT_PER_BODY
+        for a in range(3):
+            v[o + a] = r[3 * node + a] - (Rk[3 * a] * cp[0] + Rk[3 * a + 1] * cp[1] + Rk[3 * a + 2] * cp[2])
+        for a in range(9):
+            v[o + 3 + a] = Rk[a]
+        point_velocity(Z, node, v[o:o + 3], v[o + 12:o + 15])
+        for a in range(3):
+            v[o + 15 + a] = Z[6 * node + 3 + a]
+
+
+@njit(cache=True)
+def outputs(t, x, u, p, v):
+    """Subsystem outputs (see :func:`outputs_kernel`)."""
+    ws = new_workspace(p)
+    outputs_kernel(t, x, u, p, v, ws)
+
+
+@njit(cache=True)
+def free_rhs(t, y, p, dy):
+    """Input-free right-hand side for standalone problems: the inputs are the constants
+    stored in the UCONST table of ``p`` (zero unless set)."""
+    nu = _o(p, H_NU)
+    a = _o(p, H_UCONST)
+    ws = new_workspace(p)
+    rhs_kernel(t, y, p[a:a + nu], p, dy, ws, False)

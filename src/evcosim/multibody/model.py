@@ -1,0 +1,652 @@
+"""Multibody model description: frozen data, validated, saved to and loaded from files.
+
+A model is a tree of rigid **bodies** connected to their parents (or to the ground)
+by **joints**, plus **cut constraints** that close kinematic loops, **driven**
+(rheonomic) coordinates and **force elements**. The description holds numbers with
+units only; the numeric workspace the compiled kernels fill lives elsewhere
+(:mod:`evcosim.multibody.compile`, :class:`evcosim.multibody.system.MultibodySystem`).
+
+Frames and units (SI throughout: m, kg, kg m^2, rad, N, N m, s):
+
+* every body has its own frame; ``Body.com`` and ``Body.inertia`` (about the centre of
+  mass) are written in it;
+* a joint is located by ``point`` in the parent's frame and by ``child_point`` in the
+  child's frame (the same physical point); axes are written in the parent's frame;
+  at zero joint coordinates the child frame is parallel to the parent frame, rotated
+  by ``orientation`` if one is given;
+* the ground is the body named ``"ground"`` (global frame, ``gravity`` in it).
+
+Joint types and their coordinates (names ``<joint>`` or ``<joint>.<suffix>``):
+
+============  ====  ===========================================================
+type          dof   coordinates
+============  ====  ===========================================================
+revolute      1     ``<j>``: rotation about ``axis`` through ``point`` [rad]
+prismatic     1     ``<j>``: translation along ``axis`` [m]
+cylindrical   2     ``<j>.s`` along ``axis`` [m], then ``<j>.phi`` about it [rad]
+universal     2     ``<j>.phi1`` about ``axis``, ``<j>.phi2`` about ``axis2`` (carried
+                    by the first rotation) [rad]
+spherical     3     ``<j>.rot1..3``: intrinsic Euler angles of ``sequence``
+                    (default ``"zyx"``: yaw, pitch, roll) about ``point`` [rad]
+floating      6     ``<j>.x, .y, .z`` translations along the parent's axes [m], then
+                    ``<j>.rot1..3`` as a spherical joint [rad]
+fixed         0     none
+============  ====  ===========================================================
+
+Euler angles break where the sequence is singular: for a Tait-Bryan sequence
+(``"zyx"``, three different axes) at a middle angle of +-pi/2, for a proper Euler
+sequence (``"zxz"``, first axis repeated) at a middle angle of 0 or pi. Pick the
+sequence so that the motion stays away from it (a car chassis: ``"zyx"``; a top
+tilted from the vertical: ``"zxz"``).
+
+Files: :func:`save` / :func:`load` write and read YAML (``.yaml``, ``.yml``) or JSON
+(``.json``); the keys are the dataclass field names below (units as documented
+here), force elements and cuts carry a ``type`` key. User force callbacks are Python
+objects and cannot be saved.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import asdict, dataclass, field, fields
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+from ..errors import ModelError
+
+GROUND = "ground"
+
+JOINT_DOF = {"revolute": 1, "prismatic": 1, "cylindrical": 2, "universal": 2,
+             "spherical": 3, "floating": 6, "fixed": 0}
+JOINT_SUFFIXES = {"revolute": ("",), "prismatic": ("",), "cylindrical": (".s", ".phi"),
+                  "universal": (".phi1", ".phi2"), "spherical": (".rot1", ".rot2", ".rot3"),
+                  "floating": (".x", ".y", ".z", ".rot1", ".rot2", ".rot3"), "fixed": ()}
+
+
+class MultibodyError(ModelError):
+    """A multibody model that cannot be built or solved; names the body, joint or cut."""
+
+
+def _vec3(value, what: str) -> tuple[float, float, float]:
+    a = np.asarray(value, dtype=float).ravel()
+    if a.size != 3 or not np.all(np.isfinite(a)):
+        raise MultibodyError(f"{what}: expected 3 finite numbers, got {value!r}")
+    return (float(a[0]), float(a[1]), float(a[2]))
+
+
+def _unit(value, what: str) -> tuple[float, float, float]:
+    v = _vec3(value, what)
+    n = float(np.linalg.norm(v))
+    if n == 0.0:
+        raise MultibodyError(f"{what}: zero axis")
+    if abs(n - 1.0) > 1e-9:
+        raise MultibodyError(f"{what}: axis {v} is not a unit vector (norm {n:.6g}); normalise it")
+    return v
+
+
+def _rotation(value, what: str):
+    if value is None:
+        return None
+    R = np.asarray(value, dtype=float)
+    if R.shape != (3, 3) or not np.all(np.isfinite(R)):
+        raise MultibodyError(f"{what}: expected a 3x3 rotation matrix")
+    if np.abs(R.T @ R - np.eye(3)).max() > 1e-9 or np.linalg.det(R) < 0:
+        raise MultibodyError(f"{what}: not a proper rotation matrix (orthonormal, det +1)")
+    return tuple(tuple(float(x) for x in row) for row in R)
+
+
+def _inertia(value, what: str):
+    a = np.asarray(value, dtype=float)
+    if a.size == 1:
+        J = np.eye(3) * float(a)
+    elif a.size == 3:
+        J = np.diag(a.ravel())
+    elif a.size == 6:  # Ixx Iyy Izz Ixy Ixz Iyz
+        ixx, iyy, izz, ixy, ixz, iyz = a.ravel()
+        J = np.array([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]])
+    elif a.shape == (3, 3):
+        J = a
+    else:
+        raise MultibodyError(f"{what}: inertia must be 3 (diagonal), 6 (Ixx Iyy Izz Ixy Ixz Iyz) "
+                             f"or 3x3 numbers, got shape {a.shape}")
+    if not np.all(np.isfinite(J)) or np.abs(J - J.T).max() > 1e-12 * max(1.0, np.abs(J).max()):
+        raise MultibodyError(f"{what}: inertia tensor must be finite and symmetric")
+    ev = np.linalg.eigvalsh(J)
+    tol = 1e-12 * max(1.0, ev.max())
+    if ev.min() < -tol:
+        raise MultibodyError(f"{what}: inertia tensor is not positive semi-definite (eigenvalues {ev})")
+    if ev[0] + ev[1] < ev[2] - 1e-9 * max(1.0, ev[2]):
+        raise MultibodyError(f"{what}: principal moments {ev} violate the triangle inequality")
+    return tuple(tuple(float(x) for x in row) for row in J)
+
+
+@dataclass(frozen=True)
+class Body:
+    """A rigid body.
+
+    mass [kg]; com [m] centre of mass in the body frame; inertia [kg m^2] about the
+    centre of mass in body axes (3 diagonal values, 6 values Ixx Iyy Izz Ixy Ixz Iyz,
+    or 3x3); shape: optional visual description (free dict, never used by the dynamics).
+    """
+
+    name: str
+    mass: float
+    com: tuple = (0.0, 0.0, 0.0)
+    inertia: tuple = (0.0, 0.0, 0.0)
+    shape: dict | None = None
+
+    def __post_init__(self):
+        if not isinstance(self.name, str) or not self.name or self.name == GROUND:
+            raise MultibodyError(f"body name {self.name!r} is empty or reserved")
+        m = float(self.mass)
+        if not np.isfinite(m) or m < 0:
+            raise MultibodyError(f"body {self.name!r}: mass {self.mass!r} must be finite and >= 0")
+        object.__setattr__(self, "mass", m)
+        object.__setattr__(self, "com", _vec3(self.com, f"body {self.name!r} com"))
+        object.__setattr__(self, "inertia", _inertia(self.inertia, f"body {self.name!r}"))
+
+
+@dataclass(frozen=True)
+class Joint:
+    """Input joint of ``child`` from ``parent`` (a body name or ``"ground"``).
+
+    point [m] in the parent frame, child_point [m] in the child frame; axis (unit, parent
+    frame) for revolute/prismatic/cylindrical/universal; axis2 (unit) second axis of a
+    universal joint; sequence: Euler sequence of spherical/floating joints (three of
+    ``xyz``, no axis twice in a row); orientation: 3x3 rotation of the child frame
+    relative to the parent frame at zero coordinates; q0 [m or rad]: initial
+    coordinates (a guess where loops are closed), qd0 [m/s or rad/s]: initial speeds.
+    """
+
+    name: str
+    type: str
+    parent: str
+    child: str
+    point: tuple = (0.0, 0.0, 0.0)
+    child_point: tuple = (0.0, 0.0, 0.0)
+    axis: tuple = (0.0, 0.0, 1.0)
+    axis2: tuple | None = None
+    sequence: str = "zyx"
+    orientation: tuple | None = None
+    q0: tuple = ()
+    qd0: tuple = ()
+
+    def __post_init__(self):
+        w = f"joint {self.name!r}"
+        if self.type not in JOINT_DOF:
+            raise MultibodyError(f"{w}: unknown type {self.type!r}; allowed {sorted(JOINT_DOF)}")
+        object.__setattr__(self, "point", _vec3(self.point, f"{w} point"))
+        object.__setattr__(self, "child_point", _vec3(self.child_point, f"{w} child_point"))
+        if self.type in ("revolute", "prismatic", "cylindrical", "universal"):
+            object.__setattr__(self, "axis", _unit(self.axis, f"{w} axis"))
+        else:
+            object.__setattr__(self, "axis", _vec3(self.axis, f"{w} axis"))
+        if self.type == "universal":
+            if self.axis2 is None:
+                raise MultibodyError(f"{w}: a universal joint needs axis2")
+            a2 = _unit(self.axis2, f"{w} axis2")
+            if np.linalg.norm(np.cross(self.axis, a2)) < 1e-6:
+                raise MultibodyError(f"{w}: axis and axis2 are parallel")
+            object.__setattr__(self, "axis2", a2)
+        if self.type in ("spherical", "floating"):
+            s = self.sequence
+            if len(s) != 3 or any(c not in "xyz" for c in s) or s[0] == s[1] or s[1] == s[2]:
+                raise MultibodyError(f"{w}: Euler sequence {s!r} must be three of x,y,z "
+                                     "with no axis twice in a row")
+        object.__setattr__(self, "orientation", _rotation(self.orientation, f"{w} orientation"))
+        n = JOINT_DOF[self.type]
+        for key in ("q0", "qd0"):
+            val = tuple(float(x) for x in np.atleast_1d(np.asarray(getattr(self, key), float)))
+            if val and len(val) != n:
+                raise MultibodyError(f"{w}: {key} has {len(val)} values, the joint has {n} coordinates")
+            object.__setattr__(self, key, val or (0.0,) * n)
+
+    @property
+    def coordinates(self) -> tuple[str, ...]:
+        return tuple(self.name + s for s in JOINT_SUFFIXES[self.type])
+
+
+@dataclass(frozen=True)
+class Driven:
+    """A rheonomic coordinate: ``coordinate`` follows a given function of time.
+
+    kind "constant": value [m or rad]; "table": piecewise linear through (t [s],
+    values); "spline": C2 cubic spline through (t, values), held at the end values
+    with zero slope beyond; "harmonic": offset + amplitude sin(2 pi frequency_hz t + phase).
+    """
+
+    coordinate: str
+    kind: str = "constant"
+    value: float = 0.0
+    t: tuple = ()
+    values: tuple = ()
+    offset: float = 0.0
+    amplitude: float = 0.0
+    frequency_hz: float = 0.0
+    phase: float = 0.0
+
+    def __post_init__(self):
+        w = f"driven coordinate {self.coordinate!r}"
+        if self.kind not in ("constant", "table", "spline", "harmonic"):
+            raise MultibodyError(f"{w}: unknown kind {self.kind!r}; allowed constant, table, spline, harmonic")
+        if self.kind in ("table", "spline"):
+            t = np.asarray(self.t, float).ravel()
+            v = np.asarray(self.values, float).ravel()
+            if t.size < 2 or t.size != v.size:
+                raise MultibodyError(f"{w}: t and values must have the same length >= 2")
+            if np.any(np.diff(t) <= 0):
+                raise MultibodyError(f"{w}: table times must be strictly increasing")
+            object.__setattr__(self, "t", tuple(map(float, t)))
+            object.__setattr__(self, "values", tuple(map(float, v)))
+
+
+@dataclass(frozen=True)
+class Spring:
+    """Point-to-point spring-damper between ``point_a`` on ``body_a`` and ``point_b`` on
+    ``body_b`` (body frames; either body may be ``"ground"``).
+
+    Tension T = preload + k (L - free_length) + c dL/dt [N], or, when tables are given,
+    T = preload + F(L - free_length) from ``force_table`` ((deflection [m]...), (force [N]...),
+    linear, extrapolated with the end slopes) and/or + D(dL/dt) from ``damping_table``
+    ((speed [m/s]...), (force [N]...)) in place of c dL/dt. Positive T pulls the points together.
+    """
+
+    name: str
+    body_a: str
+    point_a: tuple
+    body_b: str
+    point_b: tuple
+    stiffness: float = 0.0
+    damping: float = 0.0
+    free_length: float = 0.0
+    preload: float = 0.0
+    force_table: tuple | None = None
+    damping_table: tuple | None = None
+
+    def __post_init__(self):
+        w = f"spring {self.name!r}"
+        object.__setattr__(self, "point_a", _vec3(self.point_a, f"{w} point_a"))
+        object.__setattr__(self, "point_b", _vec3(self.point_b, f"{w} point_b"))
+        for key in ("force_table", "damping_table"):
+            tab = getattr(self, key)
+            if tab is not None:
+                x, y = (np.asarray(c, float).ravel() for c in tab)
+                if x.size < 2 or x.size != y.size or np.any(np.diff(x) <= 0):
+                    raise MultibodyError(f"{w}: {key} needs two equal-length rows, the first "
+                                         "strictly increasing, at least 2 points")
+                object.__setattr__(self, key, (tuple(map(float, x)), tuple(map(float, y))))
+
+
+@dataclass(frozen=True)
+class JointSpring:
+    """Spring-damper on one joint coordinate (rotational on a revolute coordinate [N m/rad,
+    N m s/rad], linear on a prismatic one [N/m, N s/m]): Q = -k (q - q_free) - c qd."""
+
+    name: str
+    coordinate: str
+    stiffness: float = 0.0
+    damping: float = 0.0
+    q_free: float = 0.0
+
+
+@dataclass(frozen=True)
+class JointForce:
+    """Externally applied force/torque on one coordinate [N or N m]; the subsystem input
+    named ``name`` (set each evaluation by another subsystem, e.g. the powertrain)."""
+
+    name: str
+    coordinate: str
+
+
+@dataclass(frozen=True)
+class Wrench:
+    """Externally applied force and moment on ``body`` at ``point`` (body frame): six
+    subsystem inputs ``<name>.fx .fy .fz`` [N] and ``<name>.mx .my .mz`` [N m], in global
+    axes (``frame="global"``) or body axes (``frame="body"``). Tyre forces enter here."""
+
+    name: str
+    body: str
+    point: tuple = (0.0, 0.0, 0.0)
+    frame: str = "global"
+
+    def __post_init__(self):
+        object.__setattr__(self, "point", _vec3(self.point, f"wrench {self.name!r} point"))
+        if self.frame not in ("global", "body"):
+            raise MultibodyError(f"wrench {self.name!r}: frame must be 'global' or 'body'")
+
+    @property
+    def inputs(self) -> tuple[str, ...]:
+        return tuple(f"{self.name}.{c}" for c in ("fx", "fy", "fz", "mx", "my", "mz"))
+
+
+@dataclass(frozen=True)
+class UserForce:
+    """Python callback ``func(t, position, rotation, velocity, omega) -> (force, moment)``
+    on ``body``: body origin position (3,), rotation (3, 3), origin velocity (3,) and angular
+    velocity (3,) in global axes; returns force (3,) at the body origin and moment (3,)
+    in global axes. Evaluated only by the Python right-hand side
+    (:meth:`MultibodySystem.python_rhs`): it is outside the compiled path."""
+
+    name: str
+    body: str
+    func: Callable
+
+
+@dataclass(frozen=True)
+class Cut:
+    """Cut-joint constraint closing a loop between ``body_a`` and ``body_b``.
+
+    type "spherical": point_a coincides with point_b (3 equations);
+    "revolute": the points coincide and axis_a stays parallel to axis_b (5 equations);
+    "distance": |point_a - point_b| = length [m] (a rod, 1 equation).
+    Points and axes in the respective body frames; either body may be ``"ground"``.
+    """
+
+    name: str
+    type: str
+    body_a: str
+    point_a: tuple
+    body_b: str
+    point_b: tuple
+    axis_a: tuple = (0.0, 0.0, 1.0)
+    axis_b: tuple = (0.0, 0.0, 1.0)
+    length: float = 0.0
+
+    N_EQ = {"spherical": 3, "revolute": 5, "distance": 1}
+
+    def __post_init__(self):
+        w = f"cut {self.name!r}"
+        if self.type not in self.N_EQ:
+            raise MultibodyError(f"{w}: unknown type {self.type!r}; allowed {sorted(self.N_EQ)}")
+        object.__setattr__(self, "point_a", _vec3(self.point_a, f"{w} point_a"))
+        object.__setattr__(self, "point_b", _vec3(self.point_b, f"{w} point_b"))
+        if self.type == "revolute":
+            object.__setattr__(self, "axis_a", _unit(self.axis_a, f"{w} axis_a"))
+            object.__setattr__(self, "axis_b", _unit(self.axis_b, f"{w} axis_b"))
+        if self.type == "distance" and not (float(self.length) > 0):
+            raise MultibodyError(f"{w}: a distance rod needs length > 0")
+        if self.body_a == self.body_b:
+            raise MultibodyError(f"{w}: body_a and body_b are the same body {self.body_a!r}")
+
+    @property
+    def n_eq(self) -> int:
+        return self.N_EQ[self.type]
+
+
+FORCE_TYPES = {"spring": Spring, "joint_spring": JointSpring, "joint_force": JointForce,
+               "wrench": Wrench, "user": UserForce}
+_FORCE_NAME = {v: k for k, v in FORCE_TYPES.items()}
+
+
+@dataclass(frozen=True)
+class Model:
+    """A complete multibody description.
+
+    gravity [m/s^2] in global axes; output_bodies: bodies whose pose and velocity are
+    subsystem outputs; output_coordinates: coordinates whose position and speed are
+    outputs (None: all); independent: preferred independent coordinates (the LU with
+    full pivoting is restricted to the others as long as that is possible).
+    """
+
+    name: str
+    bodies: tuple
+    joints: tuple
+    cuts: tuple = ()
+    forces: tuple = ()
+    driven: tuple = ()
+    gravity: tuple = (0.0, 0.0, -9.81)
+    output_bodies: tuple = ()
+    output_coordinates: tuple | None = None
+    independent: tuple = ()
+
+    def __post_init__(self):
+        for key in ("bodies", "joints", "cuts", "forces", "driven", "output_bodies", "independent"):
+            object.__setattr__(self, key, tuple(getattr(self, key)))
+        if self.output_coordinates is not None:
+            object.__setattr__(self, "output_coordinates", tuple(self.output_coordinates))
+        object.__setattr__(self, "gravity", _vec3(self.gravity, "gravity"))
+        self.validate()
+
+    # --- look-ups --------------------------------------------------------------
+    @property
+    def body_names(self) -> tuple[str, ...]:
+        return tuple(b.name for b in self.bodies)
+
+    @property
+    def coordinates(self) -> tuple[str, ...]:
+        """Coordinate names in joint order (the order of the tree's z after compilation
+        may differ: see :attr:`CompiledModel.coordinates`)."""
+        return tuple(c for j in self.joints for c in j.coordinates)
+
+    def body(self, name: str) -> Body:
+        for b in self.bodies:
+            if b.name == name:
+                return b
+        raise MultibodyError(f"model {self.name!r}: no body {name!r}")
+
+    def joint_of(self, body: str) -> Joint:
+        for j in self.joints:
+            if j.child == body:
+                return j
+        raise MultibodyError(f"model {self.name!r}: body {body!r} has no input joint")
+
+    # --- validation ------------------------------------------------------------
+    def validate(self) -> None:
+        """Raise :class:`MultibodyError` naming the offending item."""
+        w = f"model {self.name!r}"
+        names = [b.name for b in self.bodies]
+        for b in self.bodies:
+            if not isinstance(b, Body):
+                raise MultibodyError(f"{w}: bodies must be Body, got {type(b).__name__}")
+            if names.count(b.name) > 1:
+                raise MultibodyError(f"{w}: body name {b.name!r} used twice")
+        known = set(names) | {GROUND}
+        jnames = [j.name for j in self.joints]
+        inp: dict[str, Joint] = {}
+        for j in self.joints:
+            if not isinstance(j, Joint):
+                raise MultibodyError(f"{w}: joints must be Joint, got {type(j).__name__}")
+            if jnames.count(j.name) > 1:
+                raise MultibodyError(f"{w}: joint name {j.name!r} used twice")
+            if j.parent not in known:
+                raise MultibodyError(f"{w}: joint {j.name!r}: unknown parent {j.parent!r}")
+            if j.child not in known or j.child == GROUND:
+                raise MultibodyError(f"{w}: joint {j.name!r}: unknown child {j.child!r}")
+            if j.parent == j.child:
+                raise MultibodyError(f"{w}: joint {j.name!r} connects body {j.child!r} to itself")
+            if j.child in inp:
+                raise MultibodyError(
+                    f"{w}: body {j.child!r} has two input joints ({inp[j.child].name!r} and "
+                    f"{j.name!r}): this closes a loop without a cut; replace one of them by a Cut")
+            inp[j.child] = j
+        for b in self.bodies:
+            if b.name not in inp:
+                raise MultibodyError(f"{w}: body {b.name!r} has no input joint (not connected to the tree)")
+        for b in self.bodies:  # every chain must reach the ground
+            seen, cur = [], b.name
+            while cur != GROUND:
+                if cur in seen:
+                    loop = " -> ".join(seen[seen.index(cur):] + [cur])
+                    raise MultibodyError(f"{w}: joints form a loop without a cut ({loop}) "
+                                         "that never reaches the ground; replace one joint by a Cut")
+                seen.append(cur)
+                cur = inp[cur].parent
+        children = {n: [] for n in known}
+        for j in self.joints:
+            children[j.parent].append(j.child)
+        for b in self.bodies:  # singular inertia of free bodies
+            j = inp[b.name]
+            rot = j.type in ("revolute", "cylindrical", "universal", "spherical", "floating")
+            J = np.asarray(b.inertia)
+            if j.type == "floating" and b.mass <= 0:
+                raise MultibodyError(f"{w}: body {b.name!r} is free (floating joint {j.name!r}) "
+                                     "but has zero mass")
+            if not children[b.name] and JOINT_DOF[j.type] > 0:
+                if b.mass <= 0 and not rot:
+                    raise MultibodyError(f"{w}: body {b.name!r} ends a chain with zero mass "
+                                         f"on {j.type} joint {j.name!r}: singular mass matrix")
+                if rot and b.mass <= 0 and np.abs(J).max() == 0:
+                    raise MultibodyError(f"{w}: body {b.name!r} ends a chain with zero mass and "
+                                         f"inertia on {j.type} joint {j.name!r}: singular mass matrix")
+        coords = self.coordinates
+        cset = set(coords)
+        cnames = [c.name for c in self.cuts]
+        for c in self.cuts:
+            if not isinstance(c, Cut):
+                raise MultibodyError(f"{w}: cuts must be Cut, got {type(c).__name__}")
+            if cnames.count(c.name) > 1:
+                raise MultibodyError(f"{w}: cut name {c.name!r} used twice")
+            for bn in (c.body_a, c.body_b):
+                if bn not in known:
+                    raise MultibodyError(f"{w}: cut {c.name!r}: unknown body {bn!r}")
+        dn = []
+        for d in self.driven:
+            if d.coordinate not in cset:
+                raise MultibodyError(f"{w}: driven coordinate {d.coordinate!r} is not a joint "
+                                     f"coordinate; coordinates are {coords}")
+            if d.coordinate in dn:
+                raise MultibodyError(f"{w}: coordinate {d.coordinate!r} is driven twice")
+            dn.append(d.coordinate)
+        fnames = []
+        for f in self.forces:
+            if type(f) not in _FORCE_NAME:
+                raise MultibodyError(f"{w}: unknown force element {f!r}")
+            if f.name in fnames:
+                raise MultibodyError(f"{w}: force element name {f.name!r} used twice")
+            fnames.append(f.name)
+            for key in ("body", "body_a", "body_b"):
+                bn = getattr(f, key, None)
+                if bn is not None and bn not in known:
+                    raise MultibodyError(f"{w}: force {f.name!r}: unknown body {bn!r}")
+            if isinstance(f, (Wrench, UserForce)) and f.body == GROUND:
+                raise MultibodyError(f"{w}: force {f.name!r} acts on the ground")
+            cn = getattr(f, "coordinate", None)
+            if cn is not None and cn not in cset:
+                raise MultibodyError(f"{w}: force {f.name!r}: unknown coordinate {cn!r}")
+            if isinstance(f, JointForce) and cn in dn:
+                raise MultibodyError(f"{w}: force {f.name!r} acts on driven coordinate {cn!r}")
+        for bn in self.output_bodies:
+            if bn not in names:
+                raise MultibodyError(f"{w}: output body {bn!r} is not a body")
+        for cn in (self.output_coordinates or ()):
+            if cn not in cset:
+                raise MultibodyError(f"{w}: output coordinate {cn!r} is not a coordinate")
+        for cn in self.independent:
+            if cn not in cset:
+                raise MultibodyError(f"{w}: independent coordinate {cn!r} is not a coordinate")
+            if cn in dn:
+                raise MultibodyError(f"{w}: coordinate {cn!r} is driven and cannot be independent")
+        n_eq = sum(c.n_eq for c in self.cuts) + len(self.driven)
+        if n_eq > len(coords):
+            raise MultibodyError(f"{w}: {n_eq} constraint equations for {len(coords)} coordinates: "
+                                 "over-constrained")
+
+    # --- io ----------------------------------------------------------------------
+    def to_dict(self) -> dict:
+        """Plain dict (lists and numbers) in the file schema."""
+        def clean(obj):
+            d = asdict(obj)
+            return {k: _plain(v) for k, v in d.items()}
+        out = {"name": self.name, "gravity": list(self.gravity),
+               "bodies": [clean(b) for b in self.bodies],
+               "joints": [clean(j) for j in self.joints],
+               "cuts": [clean(c) for c in self.cuts],
+               "driven": [clean(d) for d in self.driven], "forces": []}
+        for f in self.forces:
+            if isinstance(f, UserForce):
+                raise MultibodyError(f"model {self.name!r}: user force {f.name!r} is a Python "
+                                     "callback and cannot be saved to a file")
+            out["forces"].append({"type": _FORCE_NAME[type(f)], **clean(f)})
+        out["output_bodies"] = list(self.output_bodies)
+        out["output_coordinates"] = None if self.output_coordinates is None else list(self.output_coordinates)
+        out["independent"] = list(self.independent)
+        return out
+
+    @classmethod
+    def from_dict(cls, d: dict, source: str | None = None) -> "Model":
+        where = f"{source}: " if source else ""
+        if not isinstance(d, dict):
+            raise MultibodyError(f"{where}a model file must hold a mapping")
+
+        def make(kls, item, what):
+            if not isinstance(item, dict):
+                raise MultibodyError(f"{where}{what}: expected a mapping, got {item!r}")
+            allowed = {f.name for f in fields(kls)}
+            bad = set(item) - allowed
+            if bad:
+                raise MultibodyError(f"{where}{what} {item.get('name', '')!r}: unknown keys "
+                                     f"{sorted(bad)}; allowed {sorted(allowed)}")
+            try:
+                return kls(**item)
+            except TypeError as e:
+                raise MultibodyError(f"{where}{what} {item.get('name', '')!r}: {e}") from None
+
+        extra = set(d) - {"name", "gravity", "bodies", "joints", "cuts", "driven", "forces",
+                          "output_bodies", "output_coordinates", "independent"}
+        if extra:
+            raise MultibodyError(f"{where}unknown model keys {sorted(extra)}")
+        forces = []
+        for f in d.get("forces") or []:
+            f = dict(f)
+            kind = f.pop("type", None)
+            if kind not in FORCE_TYPES or kind == "user":
+                raise MultibodyError(f"{where}force {f.get('name', '')!r}: type {kind!r}; allowed "
+                                     f"{sorted(k for k in FORCE_TYPES if k != 'user')}")
+            forces.append(make(FORCE_TYPES[kind], f, "force"))
+        try:
+            return cls(name=d.get("name", "model"),
+                       bodies=[make(Body, b, "body") for b in d.get("bodies") or []],
+                       joints=[make(Joint, j, "joint") for j in d.get("joints") or []],
+                       cuts=[make(Cut, c, "cut") for c in d.get("cuts") or []],
+                       driven=[make(Driven, x, "driven") for x in d.get("driven") or []],
+                       forces=forces, gravity=d.get("gravity", (0.0, 0.0, -9.81)),
+                       output_bodies=d.get("output_bodies") or (),
+                       output_coordinates=d.get("output_coordinates"),
+                       independent=d.get("independent") or ())
+        except MultibodyError as e:
+            if source and not str(e).startswith(where):
+                raise MultibodyError(f"{where}{e}") from None
+            raise
+
+
+def _plain(v):
+    if isinstance(v, (tuple, list)):
+        return [_plain(x) for x in v]
+    if isinstance(v, np.generic):
+        return v.item()
+    return v
+
+
+def save(model: Model, path) -> None:
+    """Write ``model`` to ``path`` as YAML (.yaml/.yml) or JSON (.json)."""
+    path = Path(path)
+    d = model.to_dict()
+    if path.suffix.lower() in (".yaml", ".yml"):
+        import yaml
+        path.write_text(yaml.safe_dump(d, sort_keys=False, default_flow_style=None))
+    elif path.suffix.lower() == ".json":
+        path.write_text(json.dumps(d, indent=2))
+    else:
+        raise MultibodyError(f"{path}: unknown model file type (use .yaml, .yml or .json)")
+
+
+def load(path) -> Model:
+    """Read a model written by :func:`save` (or by hand in the same schema)."""
+    path = Path(path)
+    text = path.read_text()
+    if path.suffix.lower() in (".yaml", ".yml"):
+        import yaml
+        try:
+            d = yaml.safe_load(text)
+        except yaml.YAMLError as e:
+            raise MultibodyError(f"{path}: not valid YAML: {e}") from None
+    elif path.suffix.lower() == ".json":
+        try:
+            d = json.loads(text)
+        except json.JSONDecodeError as e:
+            raise MultibodyError(f"{path}:{e.lineno}: not valid JSON: {e.msg}") from None
+    else:
+        raise MultibodyError(f"{path}: unknown model file type (use .yaml, .yml or .json)")
+    return Model.from_dict(d, source=str(path))
