@@ -41,7 +41,8 @@ the module constants ``H_*``; every table is row-major with the widths ``*_W``:
 * BODY (nb, 4): node, child point (body origin = r_node - R_node child_point);
 * OB, OC: output bodies and output coordinates; PART (nz): the coordinate partition,
   dependent coordinates first, then the independent ones (rewritten in place when the
-  partition is re-chosen); UCONST (nu): constant inputs used by the input-free
+  partition is re-chosen); ROWS (nm): constraint rows, the ND active ones first (the
+  others were found redundant); UCONST (nu): constant inputs used by the input-free
   right-hand side :func:`~evcosim.multibody.dynamics.free_rhs` (standalone runs).
 
 The workspace (one float64 block, :func:`workspace_size` long) is laid out by the
@@ -57,10 +58,10 @@ import numpy as np
 from .model import GROUND, JointForce, JointSpring, Model, MultibodyError, Spring, Wrench
 
 # --- header slots ----------------------------------------------------------------
-_H = ["NN", "NZ", "NI", "NM", "NCUT", "NDRV", "NSPR", "NJS", "NJF", "NW", "NU", "NB",
+_H = ["NN", "NZ", "NI", "NM", "ND", "NCUT", "NDRV", "NSPR", "NJS", "NJF", "NW", "NU", "NB",
       "NOB", "NOC", "NV", "ALPHA", "NWORK", "GX", "GY", "GZ",
       "NODEI", "NODEA", "NODEO", "NODEQ", "NODEM", "CUT", "DRV", "DDATA", "SPR", "SDATA",
-      "JS", "JF", "WR", "BODY", "OB", "OC", "PART", "UCONST", "NCUTROWS",
+      "JS", "JF", "WR", "BODY", "OB", "OC", "PART", "ROWS", "UCONST", "NCUTROWS",
       # workspace offsets
       "WSIZE", "W_R", "W_r", "W_U", "W_B", "W_Z", "W_E", "W_A", "W_zd", "W_zdd", "W_phi",
       "W_J", "W_bias", "W_phit", "W_LU", "W_piv", "W_Rz", "W_sv", "W_Sc", "W_Mb", "W_Qb",
@@ -306,31 +307,30 @@ def compile_model(model: Model, baumgarte_alpha: float = 0.0, work_state: bool =
         outputs += [f"{b}.{s}" for s in ("x", "y", "z", "R11", "R12", "R13", "R21", "R22", "R23",
                                          "R31", "R32", "R33", "vx", "vy", "vz", "wx", "wy", "wz")]
     nm = row
-    ni = nz - nm
-    if ni < 0:
-        raise MultibodyError(f"model {model.name!r}: {nm} constraint equations for {nz} coordinates")
+    ni = max(nz - nm, 0)  # provisional: redundant rows found by the partition raise it
     PART = np.arange(nz, dtype=float)
 
     head = np.zeros(N_HEADER)
     blocks = [("NODEI", NI), ("NODEA", NA), ("NODEO", NO), ("NODEQ", NQ), ("NODEM", NM),
               ("CUT", CUT), ("DRV", DRV), ("DDATA", DDATA), ("SPR", SPR), ("SDATA", SDATA),
               ("JS", JS), ("JF", JF), ("WR", WR), ("BODY", BODY), ("OB", OB), ("OC", OC),
-              ("PART", PART), ("UCONST", np.zeros(len(inputs)))]
+              ("PART", PART), ("ROWS", np.arange(nm, dtype=float)), ("UCONST", np.zeros(len(inputs)))]
     parts, pos = [head], N_HEADER
     for name, arr in blocks:
         head[globals()["H_" + name]] = pos
         a = np.ascontiguousarray(arr, float).ravel()
         parts.append(a)
         pos += a.size
-    counts = dict(NN=nn, NZ=nz, NI=ni, NM=nm, NCUT=len(model.cuts), NDRV=len(model.driven),
+    counts = dict(NN=nn, NZ=nz, NI=ni, NM=nm, ND=nz - ni, NCUT=len(model.cuts), NDRV=len(model.driven),
                   NSPR=len(springs), NJS=len(js), NJF=len(jf), NW=len(wr), NU=len(inputs),
                   NB=len(model.bodies), NOB=len(OB), NOC=len(OC), NV=len(outputs),
                   ALPHA=baumgarte_alpha, NWORK=1 if work_state else 0, GX=model.gravity[0], GY=model.gravity[1],
                   GZ=model.gravity[2], NCUTROWS=n_cut_rows)
     for k, v in counts.items():
         head[globals()["H_" + k]] = v
-    # workspace layout
+    # workspace layout (sized for any partition: ni <= nz)
     mx = max(nz, nm, 1)
+    ni = nz
     sizes = [("W_R", nn * 9), ("W_r", nn * 3), ("W_U", nn * 3), ("W_B", nn * 6), ("W_Z", nn * 6),
              ("W_E", nn * 6), ("W_A", nn * 6), ("W_zd", nz), ("W_zdd", nz), ("W_phi", nm),
              ("W_J", nm * nz), ("W_bias", nm), ("W_phit", nm), ("W_LU", nm * nm), ("W_piv", nm),

@@ -42,8 +42,8 @@ import numpy as np
 from numba import njit
 
 from .compile import (BODY_W, H_ALPHA, H_BODY, H_GX, H_GY, H_GZ, H_JF, H_JS, H_NI, H_NJF, H_NJS,
-                      H_NM, H_NN, H_NOB, H_NOC, H_NODEI, H_NODEM, H_NSPR, H_NW, H_NWORK, H_NZ,
-                      H_OB, H_OC, H_PART, H_UCONST, H_NU, H_SDATA, H_SPR, H_W_B, H_W_E, H_W_LU, H_W_MS, H_W_Mb,
+                      H_ND, H_NM, H_NN, H_NOB, H_NOC, H_NODEI, H_NODEM, H_NSPR, H_NW, H_NWORK, H_NZ,
+                      H_OB, H_OC, H_PART, H_ROWS, H_UCONST, H_NU, H_SDATA, H_SPR, H_W_B, H_W_E, H_W_LU, H_W_MS, H_W_Mb,
                       H_W_Mi, H_W_Mz, H_W_PS, H_W_Qb, H_W_Qi, H_W_Qz, H_W_R, H_W_Rz, H_W_Sc,
                       H_W_T9, H_W_W, H_W_Z, H_W_ext, H_W_phi, H_W_piv, H_W_r, H_W_t1, H_W_t2,
                       H_W_zd, H_W_zdd, H_WR, H_WSIZE, JF_W, JS_W, NODEI_W, NODEM_W, OUT_PER_BODY,
@@ -396,7 +396,7 @@ def full_accelerations(p, ws):
 def rhs_kernel(t, x, u, p, dx, ws, use_ext):
     """One evaluation of ẏ = [ż; z̈_i] (plus the non-conservative power if the model has
     a work state). Returns False if the reduced mass matrix is not positive definite."""
-    nz, ni, nm = _o(p, H_NZ), _o(p, H_NI), _o(p, H_NM)
+    nz, ni = _o(p, H_NZ), _o(p, H_NI)
     z = x[:nz]
     zdi = x[nz:nz + ni]
     kinematics(p, t, z, zdi, ws)
@@ -414,15 +414,17 @@ def rhs_kernel(t, x, u, p, dx, ws, use_ext):
     for i in range(ni):
         dx[nz + i] = Qi[i]
     alpha = p[H_ALPHA]
-    if alpha > 0.0 and nm > 0:
+    nd = _o(p, H_ND)
+    if alpha > 0.0 and nd > 0:
         phi = ws[_o(p, H_W_phi):]
         constraint_residual(p, t, z, ws, phi)
         b = ws[_o(p, H_W_t2):]
-        for i in range(nm):
-            b[i] = -alpha * phi[i]
-        lu_solve(ws[_o(p, H_W_LU):], nm, ws[_o(p, H_W_piv):], b)
+        rows = p[_o(p, H_ROWS):]
+        for i in range(nd):
+            b[i] = -alpha * phi[int(rows[i])]
+        lu_solve(ws[_o(p, H_W_LU):], nd, ws[_o(p, H_W_piv):], b)
         part = p[_o(p, H_PART):]
-        for i in range(nm):
+        for i in range(nd):
             dx[int(part[i])] += b[i]
     if _o(p, H_NWORK) > 0:
         # power of the constraint forces (non-zero for driven coordinates): ż.(M_z z̈ - Q_z)

@@ -23,7 +23,9 @@ do not see the chassis coordinates). The velocity-dependent term Φ̇_z ż is ev
 from the point accelerations at z̈ = 0. Driven (rheonomic) coordinates are the rows
 z_k - f(t) = 0, always among the dependent coordinates.
 
-With the partition z = [z_d; z_i] (dependent first, stored in the PART table),
+With the partition z = [z_d; z_i] (dependent first, stored in the PART table) and
+the active constraint rows (the ROWS table: rows found redundant by the partition,
+like the out-of-plane equations of a planar loop closed by a 3D cut, are left out),
 
     ż = R_z ż_i + s_v,   R_z = [-Φ_zd⁻¹ Φ_zi; I],   s_v = [-Φ_zd⁻¹ Φ_t; 0]
     z̈ = R_z z̈_i + S_c,   S_c = [-Φ_zd⁻¹ (Φ̇_z ż + Φ_tt); 0]
@@ -43,9 +45,9 @@ from numba import njit
 
 from .compile import (CUT_DISTANCE, CUT_REVOLUTE, CUT_SPHERICAL, CUT_W, DRV_CONSTANT, DRV_HARMONIC,
                       DRV_SPLINE, DRV_TABLE, DRV_W, FIXED, H_CUT, H_DDATA, H_DRV, H_NCUT, H_NDRV,
-                      H_NI, H_NM, H_NN, H_NODEA, H_NODEI, H_NODEO, H_NODEQ, H_NZ, H_PART, H_W_B,
+                      H_ND, H_NI, H_NM, H_NN, H_NODEA, H_NODEI, H_NODEO, H_NODEQ, H_NZ, H_PART, H_ROWS, H_W_B,
                       H_W_E, H_W_J, H_W_LU, H_W_R, H_W_Rz, H_W_U, H_W_Z, H_W_bias, H_W_phi,
-                      H_W_phit, H_W_piv, H_W_r, H_W_sv, H_W_Sc, H_W_T9, H_W_t1, H_W_zd,
+                      H_W_phit, H_W_piv, H_W_r, H_W_sv, H_W_Sc, H_W_T9, H_W_t1, H_W_t2, H_W_zd,
                       NODEI_W, PRISMATIC, REVOLUTE)
 
 
@@ -547,26 +549,31 @@ def lu_solve(A, m, piv, b):
 
 
 # --- velocity transformation -------------------------------------------------------------------
+# nd = H_ND active (non-redundant) constraint rows, listed first in the ROWS table; the
+# dependent coordinates are PART[:nd], the independent ones PART[nd:].
 @njit(cache=True)
 def factor_dependent(p, t, ws):
-    """Φ_z into W_J, its dependent block factorised into W_LU; returns the pivot ratio."""
-    nz, nm = _o(p, H_NZ), _o(p, H_NM)
+    """Φ_z into W_J, its dependent block (active rows x dependent columns) factorised
+    into W_LU; returns the pivot ratio min|u_kk| / max|u_kk|."""
+    nz, nd = _o(p, H_NZ), _o(p, H_ND)
     J = ws[_o(p, H_W_J):]
     LU = ws[_o(p, H_W_LU):]
     piv = ws[_o(p, H_W_piv):]
     part = p[_o(p, H_PART):]
+    rows = p[_o(p, H_ROWS):]
     constraint_jacobian(p, t, ws, J)
-    for i in range(nm):
-        for j in range(nm):
-            LU[i * nm + j] = J[i * nz + int(part[j])]
-    return lu_factor(LU, nm, piv)
+    for i in range(nd):
+        ri = int(rows[i]) * nz
+        for j in range(nd):
+            LU[i * nd + j] = J[ri + int(part[j])]
+    return lu_factor(LU, nd, piv)
 
 
 @njit(cache=True)
 def velocity_transform(p, t, zdi, ws):
     """R_z (nz, ni) into W_Rz, s_v into W_sv and ż = R_z ż_i + s_v into W_zd.
     Needs :func:`factor_dependent` first."""
-    nz, nm, ni = _o(p, H_NZ), _o(p, H_NM), _o(p, H_NI)
+    nz, nd, ni, nm = _o(p, H_NZ), _o(p, H_ND), _o(p, H_NI), _o(p, H_NM)
     J = ws[_o(p, H_W_J):]
     LU = ws[_o(p, H_W_LU):]
     piv = ws[_o(p, H_W_piv):]
@@ -574,24 +581,26 @@ def velocity_transform(p, t, zdi, ws):
     sv = ws[_o(p, H_W_sv):]
     zd = ws[_o(p, H_W_zd):]
     b = ws[_o(p, H_W_t1):]
+    phit = ws[_o(p, H_W_phit):]
     part = p[_o(p, H_PART):]
+    rows = p[_o(p, H_ROWS):]
     for i in range(nz * ni):
         Rz[i] = 0.0
     for j in range(ni):
-        cj = int(part[nm + j])
-        for i in range(nm):
-            b[i] = -J[i * nz + cj]
-        lu_solve(LU, nm, piv, b)
-        for i in range(nm):
+        cj = int(part[nd + j])
+        for i in range(nd):
+            b[i] = -J[int(rows[i]) * nz + cj]
+        lu_solve(LU, nd, piv, b)
+        for i in range(nd):
             Rz[int(part[i]) * ni + j] = b[i]
         Rz[cj * ni + j] = 1.0
-    constraint_phit(p, t, b)
-    for i in range(nm):
-        b[i] = -b[i]
-    lu_solve(LU, nm, piv, b)
+    constraint_phit(p, t, phit)
+    for i in range(nd):
+        b[i] = -phit[int(rows[i])]
+    lu_solve(LU, nd, piv, b)
     for i in range(nz):
         sv[i] = 0.0
-    for i in range(nm):
+    for i in range(nd):
         sv[int(part[i])] = b[i]
     for a in range(nz):
         s = sv[a]
@@ -600,25 +609,27 @@ def velocity_transform(p, t, zdi, ws):
             if rr != 0.0:
                 s += rr * zdi[j]
         zd[a] = s
+    return nm
 
 
 @njit(cache=True)
 def acceleration_shift(p, t, ws):
     """S_c = [-Φ_zd⁻¹ (Φ̇_z ż + Φ_tt); 0] into W_Sc (after the sweeps and the LU)."""
-    nz, nm = _o(p, H_NZ), _o(p, H_NM)
+    nz, nd = _o(p, H_NZ), _o(p, H_ND)
     LU = ws[_o(p, H_W_LU):]
     piv = ws[_o(p, H_W_piv):]
     bias = ws[_o(p, H_W_bias):]
     Sc = ws[_o(p, H_W_Sc):]
     part = p[_o(p, H_PART):]
+    rows = p[_o(p, H_ROWS):]
     constraint_bias(p, t, ws, bias)
     b = ws[_o(p, H_W_t1):]
-    for i in range(nm):
-        b[i] = -bias[i]
-    lu_solve(LU, nm, piv, b)
+    for i in range(nd):
+        b[i] = -bias[int(rows[i])]
+    lu_solve(LU, nd, piv, b)
     for i in range(nz):
         Sc[i] = 0.0
-    for i in range(nm):
+    for i in range(nd):
         Sc[int(part[i])] = b[i]
 
 
@@ -639,12 +650,13 @@ def kinematics(p, t, z, zdi, ws):
 @njit(cache=True)
 def project_positions(p, t, z, ws, tol, maxit):
     """Newton-Raphson on Φ(z_d; z_i, t) = 0 with z_i fixed; z is corrected in place.
-    Returns (iterations, max |Φ|); iterations = -1 if it did not converge."""
-    nz, nm = _o(p, H_NZ), _o(p, H_NM)
+    Returns (iterations, max |Φ| over all rows); iterations = -1 if not converged."""
+    nm, nd = _o(p, H_NM), _o(p, H_ND)
     phi = ws[_o(p, H_W_phi):]
     LU = ws[_o(p, H_W_LU):]
     piv = ws[_o(p, H_W_piv):]
     part = p[_o(p, H_PART):]
+    rows = p[_o(p, H_ROWS):]
     b = ws[_o(p, H_W_t2):]
     res = 0.0
     for it in range(maxit + 1):
@@ -658,9 +670,9 @@ def project_positions(p, t, z, ws, tol, maxit):
         if it == maxit:
             break
         factor_dependent(p, t, ws)
-        for i in range(nm):
-            b[i] = -phi[i]
-        lu_solve(LU, nm, piv, b)
-        for i in range(nm):
+        for i in range(nd):
+            b[i] = -phi[int(rows[i])]
+        lu_solve(LU, nd, piv, b)
+        for i in range(nd):
             z[int(part[i])] += b[i]
     return -1, res

@@ -538,10 +538,6 @@ class Model:
                 raise MultibodyError(f"{w}: independent coordinate {cn!r} is not a coordinate")
             if cn in dn:
                 raise MultibodyError(f"{w}: coordinate {cn!r} is driven and cannot be independent")
-        n_eq = sum(c.n_eq for c in self.cuts) + len(self.driven)
-        if n_eq > len(coords):
-            raise MultibodyError(f"{w}: {n_eq} constraint equations for {len(coords)} coordinates: "
-                                 "over-constrained")
 
     # --- io ----------------------------------------------------------------------
     def to_dict(self) -> dict:

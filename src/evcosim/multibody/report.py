@@ -15,8 +15,9 @@ def summary(system) -> str:
          f"  joints       {len(m.joints)}: " + ", ".join(
              f"{t} x{n}" for t, n in sorted(
                  {t: sum(1 for j in m.joints if j.type == t) for t in JOINT_DOF}.items()) if n),
-         f"  coordinates  {system.nz} (tree), independent {system.ni}, dependent {system.nm}",
-         f"  constraints  {system.nm} equations: "
+         f"  coordinates  {system.nz} (tree), independent {system.ni}, dependent {system.nd}",
+         f"  constraints  {system.nm} equations ({system.nd} independent"
+         + (f", redundant: {', '.join(system.redundant_rows)}" if system.redundant_rows else "") + "): "
          + (", ".join(f"{c.name} ({c.type}, {c.n_eq})" for c in m.cuts) or "no cuts")
          + (f"; {len(m.driven)} driven" if m.driven else ""),
          f"  inputs       {len(system.cm.inputs)}, outputs {len(system.cm.outputs)}",

@@ -26,7 +26,7 @@ import numpy as np
 
 from ..solvers.base import OdeProblem
 from ..subsystem import Subsystem
-from .compile import (H_NCUTROWS, H_NI, H_NM, H_NZ, H_PART, H_UCONST, H_W_B, H_W_E, H_W_J,
+from .compile import (H_NCUTROWS, H_ND, H_NI, H_NM, H_NZ, H_PART, H_ROWS, H_UCONST, H_W_B, H_W_E, H_W_J,
                       H_W_Mb, H_W_Mz, H_W_Qb, H_W_Qz, H_W_R, H_W_Z, H_W_ext, H_W_phi, H_W_r,
                       H_W_zd, H_W_zdd, compile_model)
 from .dynamics import (derivatives, free_rhs, full_accelerations, new_workspace, outputs,
@@ -67,7 +67,8 @@ class MultibodySystem:
         self.ws = new_workspace(self.p)
         self.coordinates = self.cm.coordinates
         self.cindex = {c: i for i, c in enumerate(self.coordinates)}
-        self.nz, self.nm, self.ni = self.cm.nz, self.cm.nm, self.cm.ni
+        self.nz, self.nm = self.cm.nz, self.cm.nm
+        self.nd, self.ni = self.nz - self.cm.ni, self.cm.ni
         self.work_state = work_state
         self.project_tol = project_tol
         self.recondition = recondition
@@ -81,7 +82,9 @@ class MultibodySystem:
         self.zd_guess = np.array([qd0[c] for c in self.coordinates])
         self.t0 = t0
         self.z0 = self.assemble(self.z_guess, t=t0) if assemble else self.z_guess.copy()
+        self._nd_fixed = None
         self.choose_partition(self.z0, t0)
+        self._nd_fixed = self.nd
         self.y0 = self.initial_state(self.z0, self.zd_guess, t0)
 
     # --- names ---------------------------------------------------------------------------
@@ -92,12 +95,18 @@ class MultibodySystem:
         return self.p[a:a + self.nz]
 
     @property
+    def active_rows(self) -> np.ndarray:
+        """Indices of the non-redundant constraint rows (view-free copy)."""
+        a = int(self.p[H_ROWS])
+        return self.p[a:a + self.nd].astype(int)
+
+    @property
     def independent(self) -> tuple[str, ...]:
-        return tuple(self.coordinates[int(i)] for i in self.partition[self.nm:])
+        return tuple(self.coordinates[int(i)] for i in self.partition[self.nd:])
 
     @property
     def dependent(self) -> tuple[str, ...]:
-        return tuple(self.coordinates[int(i)] for i in self.partition[:self.nm])
+        return tuple(self.coordinates[int(i)] for i in self.partition[:self.nd])
 
     @property
     def state_names(self) -> tuple[str, ...]:
@@ -177,22 +186,25 @@ class MultibodySystem:
 
         Driven coordinates are always dependent; ``prefer`` (default the model's
         ``independent``) are kept independent unless the cut equations need them.
-        Writes PART in ``p``; returns the independent coordinate names."""
+        Cut rows left without a pivot are redundant (a planar loop closed by a 3D cut)
+        and are left out of the velocity transformation. Writes PART, ROWS, ND and NI
+        in ``p``; returns the independent coordinate names."""
         prefer = self.model.independent if prefer is None else tuple(prefer)
-        nz, nm, nc = self.nz, self.nm, int(self.p[H_NCUTROWS])
+        nz, nc = self.nz, int(self.p[H_NCUTROWS])
         J = self.jacobian(z, t)
         driven = list(self.cm.driven_coords)
+        drows = list(range(nc, self.nm))
         others = [i for i in range(nz) if i not in driven]
         A = J[:nc][:, others]
         scale = max(np.abs(A).max() if A.size else 1.0, 1e-300)
-        for avoid in ([self.cindex[c] for c in prefer], []):
+
+        def pivoting(avoid):
             M = A.copy()
             rows, cols = list(range(nc)), [c for c in range(len(others)) if others[c] not in avoid]
-            chosen, ok = [], True
-            for _ in range(nc):
-                sub = np.abs(M[np.ix_(rows, cols)]) if rows and cols else np.zeros((0, 0))
-                if sub.size == 0 or sub.max() <= 1e-10 * scale:
-                    ok = False
+            prow, pcol = [], []
+            while rows and cols:
+                sub = np.abs(M[np.ix_(rows, cols)])
+                if sub.max() <= 1e-9 * scale:
                     break
                 i, j = np.unravel_index(np.argmax(sub), sub.shape)
                 ri, cj = rows[i], cols[j]
@@ -202,32 +214,46 @@ class MultibodySystem:
                         M[rr] -= (M[rr, cj] / piv) * M[ri]
                 rows.remove(ri)
                 cols.remove(cj)
-                chosen.append(others[cj])
-            if ok:
-                break
-        if not ok:
-            bad = rows[0] if rows else 0
-            raise MultibodyError(
-                f"model {self.model.name!r}: the constraint equations are redundant or singular "
-                f"at this configuration (no pivot left for {self.cm.rows[bad]}); remove a "
-                "redundant cut equation or start from a non-singular configuration")
-        dep = driven + chosen
+                prow.append(ri)
+                pcol.append(others[cj])
+            return prow, pcol
+
+        prow, pcol = pivoting([])
+        if prefer:
+            pr2, pc2 = pivoting([self.cindex[c] for c in prefer])
+            if len(pr2) == len(prow):
+                prow, pcol = pr2, pc2
+        dep = driven + pcol
         ind = [i for i in range(nz) if i not in dep]
-        self._write_partition(self.p, 0, dep + ind)
+        active = drows + prow
+        redundant = [r for r in range(nc) if r not in prow]
+        if getattr(self, "_nd_fixed", None) is not None and len(active) != self._nd_fixed:
+            raise MultibodyError(
+                f"model {self.model.name!r}: the rank of the constraints changed from "
+                f"{self._nd_fixed} to {len(active)} at t = {t} (a singular configuration); the "
+                "mechanism changes its mobility here")
+        self._write_partition(self.p, 0, dep + ind, active + redundant, len(active))
+        self.redundant_rows = tuple(self.cm.rows[r] for r in redundant)
         self._cond_ref = self._cond(z, t)
         return self.independent
 
-    def _write_partition(self, p, offset, perm):
+    def _write_partition(self, p, offset, perm, rows, nd):
         a = offset + int(p[offset + H_PART])
         p[a:a + self.nz] = perm
+        a = offset + int(p[offset + H_ROWS])
+        p[a:a + self.nm] = rows
+        p[offset + H_ND] = nd
+        p[offset + H_NI] = self.nz - nd
+        self.nd, self.ni = nd, self.nz - nd
 
     def _cond(self, z, t, p=None) -> float:
         p = self.p if p is None else p
-        if self.nm == 0:
+        if self.nd == 0:
             return 1.0
         J = self.jacobian(z, t)
         part = p[int(p[H_PART]):int(p[H_PART]) + self.nz].astype(int)
-        return float(np.linalg.cond(J[:, part[:self.nm]]))
+        rows = p[int(p[H_ROWS]):int(p[H_ROWS]) + self.nm].astype(int)
+        return float(np.linalg.cond(J[np.ix_(rows[:self.nd], part[:self.nd])]))
 
     def velocities(self, t, y) -> np.ndarray:
         """Velocity problem: ż (nz,) from z and ż_i."""
@@ -268,7 +294,7 @@ class MultibodySystem:
             if np.abs(J @ zd + phit).max() > 1e-8 * max(1.0, np.abs(zd).max()):
                 raise MultibodyError(f"model {self.model.name!r}: the initial speeds given (qd0 of "
                                      f"{sorted(keep)}) are not compatible with the constraints")
-        ind = self.partition[self.nm:].astype(int)
+        ind = self.partition[self.nd:].astype(int)
         y = np.concatenate([z, zd[ind]] + ([[0.0]] if self.work_state else []))
         return y
 
@@ -401,13 +427,14 @@ class MultibodySystem:
                 factor_dependent(mine, t, ws)
                 velocity_transform(mine, t, np.ascontiguousarray(zdi), ws)
                 zd = ws[int(mine[H_W_zd]):int(mine[H_W_zd]) + nz].copy()
-                old = self.partition.copy()
-                self.partition[:] = mine[int(mine[H_PART]):int(mine[H_PART]) + nz]
+                old = mine[int(mine[H_PART]):int(mine[H_PART]) + nz].copy()
                 self.choose_partition(z, t, prefer=())
                 new = self.partition.copy()
-                mine[int(mine[H_PART]):int(mine[H_PART]) + nz] = new
+                a, b = int(mine[H_PART]), int(mine[H_ROWS])
+                mine[a:a + nz] = new
+                mine[b:b + self.nm] = self.p[int(self.p[H_ROWS]):int(self.p[H_ROWS]) + self.nm]
                 if not np.array_equal(old, new):
-                    y[x_offset + nz:x_offset + nz + ni] = zd[new[self.nm:].astype(int)]
+                    y[x_offset + nz:x_offset + nz + ni] = zd[new[self.nd:].astype(int)]
                     self.repartitions.append((float(t), self.independent))
             return y
 
@@ -532,8 +559,10 @@ class MultibodySystem:
         J = self._ws("W_J", nm * nz).reshape(nm, nz)
         part = self.partition.astype(int)
         lam = np.zeros(nm)
-        if nm:
-            lam = np.linalg.solve(J[:, part[:nm]].T, (Qz - Mz @ zdd)[part[:nm]])
+        nd = self.nd
+        if nd:
+            act = self.active_rows
+            lam[act] = np.linalg.solve(J[np.ix_(act, part[:nd])].T, (Qz - Mz @ zdd)[part[:nd]])
         from . import compile as c
         NI = self.p[int(self.p[c.H_NODEI]):].reshape(-1, 4)[:nn]
         B = self._ws("W_B", 6 * nn).reshape(nn, 6)
