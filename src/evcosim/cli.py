@@ -36,17 +36,20 @@ def _fmt(v):
     return str(v)
 
 
-def print_summary(summary: dict, out=sys.stdout):
+def print_summary(summary: dict, out=None):
+    out = out or sys.stdout
     fig = summary.get("figures", {})
     print(f"scenario {summary['scenario']['name']}: {summary['status']}"
           + (f" ({summary['message']})" if summary.get("message") else ""), file=out)
     for key, label, unit in SUMMARY_ROWS:
         if key in fig:
-            print(f"  {label:<28} {_fmt(fig[key]):>12} {unit}", file=out)
+            print(f"  {label:<28} {_fmt(fig[key]):>12} {unit if fig[key] is not None else ''}", file=out)
     au = summary.get("energy_audit", {})
     if au:
         print(f"  {'energy audit residual':<28} {au['relative_residual']:>12.2e} of "
               f"{au['throughput_J'] / 3.6e6:.4g} kWh throughput", file=out)
+    for w in summary.get("warnings", []):
+        print(f"  warning: {w}", file=out)
     s = summary["solver"]
     print(f"  solver {s['method']}: {s['n_steps']} steps ({s['n_rejected']} rejected), {s['n_rhs']} rhs, "
           f"{s['n_jac']} Jacobians, {s['wall_time_s'] * 1e3:.1f} ms", file=out)

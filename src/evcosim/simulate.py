@@ -19,10 +19,14 @@ from .solvers.base import SolverOptions
 from .solvers.registry import get_solver
 
 
+AUDIT_WARNING = 1e-3   # relative energy-audit residual above which a run is flagged
+
+
 def solver_options(cfg: dict) -> SolverOptions:
     s = cfg["solver"]
     return SolverOptions(rtol=s["rtol"], atol=s["atol"], h=s["h_s"] or None,
-                         max_step=s["max_step_s"] or None, first_step=s["first_step_s"] or None)
+                         max_step=s["max_step_s"] or None, first_step=s["first_step_s"] or None,
+                         max_steps=s["max_steps"])
 
 
 def run_model(model: Model, *, method: str | None = None, options: SolverOptions | None = None) -> Result:
@@ -50,6 +54,11 @@ def run_model(model: Model, *, method: str | None = None, options: SolverOptions
         message += f"; power asked {asked / 1e3:.1f} kW at the converter"
     wall = time.perf_counter() - t0
     summary = summarise(model, sol, cols, v, wall, status, message)
+    res = summary["energy_audit"].get("relative_residual", 0.0)
+    if res > AUDIT_WARNING:
+        summary["warnings"].append(
+            f"energy audit residual {res:.2e} exceeds {AUDIT_WARNING:.0e} of the throughput: the "
+            f"integration is inaccurate (tighten rtol or the step) or the model books energy wrongly")
     return Result(t=sol.t, columns=cols, units=units, summary=summary, solve=sol, status=status,
                   message=message, model=model)
 

@@ -87,12 +87,23 @@ def test_bad_cycle_file_names_file_and_line(tmp_path, capsys, content, line):
 
 
 def test_solver_failure_keeps_partial_results(tmp_path, capsys):
-    code, out, err = _run(["run", "full-throttle", "--method", "rk4", "--set", "solver.h_s=0.02",
+    code, out, err = _run(["run", "full-throttle", "--method", "rosenbrock23", "--set", "solver.max_steps=60",
                            "--out", str(tmp_path / "r"), "--quiet"], capsys)
     assert code == 1
     assert "failed at t =" in err and "partial results" in err
     s = json.loads((tmp_path / "r" / "summary.json").read_text())
     assert s["status"] == "failed" and 0 < s["t_reached_s"] < 10
+
+
+def test_inaccurate_run_is_flagged_by_the_energy_audit(tmp_path, capsys):
+    """RK4 far above its stability limit stays bounded (the tyre force saturates) but
+    the audit sees that the energy does not add up."""
+    code, out, err = _run(["run", "full-throttle", "--method", "rk4", "--set", "solver.h_s=0.02",
+                           "--out", str(tmp_path / "r")], capsys)
+    s = json.loads((tmp_path / "r" / "summary.json").read_text())
+    assert s["energy_audit"]["relative_residual"] > 1e-2
+    assert any("energy audit" in w for w in s["warnings"])
+    assert "warning" in out
 
 
 def test_real_process_exit_code_and_no_traceback(tmp_path):

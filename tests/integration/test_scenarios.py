@@ -33,12 +33,17 @@ def test_energy_audit_closes_on_every_built_in_scenario(runs, name):
         assert abs(res) < AUDIT_LIMIT * au["throughput_J"], (sub, res)
 
 
-@pytest.mark.parametrize("cycle", ["hwfet", "us06", "wltc3b", "nedc"])
-def test_every_shipped_cycle_runs_and_books_energy(runs, cycle):
+@pytest.mark.parametrize("cycle, share", [("hwfet", 0.01), ("nedc", 0.01), ("wltc3b", 0.05), ("us06", 0.25)])
+def test_every_shipped_cycle_runs_and_books_energy(runs, cycle, share):
+    """US06 and the extra-high WLTC phase ask for more power than this 36 kW motor
+    has: the car falls behind with the gas pedal floored, not through the driver."""
     r = _run(runs, "cycle", f"driver.cycle={cycle}")
     assert r.status == "success", r.message
     assert r.summary["energy_audit"]["relative_residual"] < AUDIT_LIMIT
-    assert r.summary["figures"]["tracking_share_outside_2kmh"] < 0.10
+    assert r.summary["figures"]["tracking_share_outside_2kmh"] <= share
+    slow = r["vehicle.speed_kmh"] - r["driver.v_target"] * 3.6 < -2.0
+    if slow.any():
+        assert np.mean(r["driver.gas"][slow] > 0.99) > 0.8
 
 
 def test_zero_pedal_stays_at_rest():

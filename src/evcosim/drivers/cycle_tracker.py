@@ -10,12 +10,17 @@ cycle's acceleration, written as a demanded acceleration [m/s^2]:
     brake  = clip(-a_dem / a_brake, 0, 1)
 
 Anti-windup by back-calculation: dq/dt = e + (a_sat - a_dem) / (Ki T_aw), where
-a_sat is the demand the saturated pedals actually ask for. The preview makes the
-feed-forward continuous in time although the cycle is tabulated per second (a
-human driver also looks ahead). F_road uses the car's own road-load parameters.
+a_sat is the demand the saturated pedals actually ask for. The controller follows
+v_ref, the monotone cubic Hermite interpolant of the tabulated cycle (Fritsch &
+Carlson, SIAM J. Numer. Anal. 17, 1980), and previews it over tp for the
+feed-forward: both are C1 in time, where the piecewise-linear table has a kink
+every second that would cost a stiff integrator a step-size collapse each second
+(a human driver also looks ahead). The tracking error is reported against the
+official piecewise-linear schedule (output v_target). F_road uses the car's own
+road-load parameters.
 
 State [q (m)]; input [V (m/s)]; outputs [gas, brake, v_target (m/s)].
-Packed parameters: 12 scalars, then the cycle table (n, t..., v...).
+Packed parameters: 12 scalars, then the cycle table (n, t..., v..., slopes...).
 """
 
 from __future__ import annotations
@@ -48,20 +53,47 @@ KP, KI, TAW, TP, AGAS, VGAS0, KMIN, ABRAKE, C0, C2, GSIN, _RES = range(12)
 N_SCALAR = 12
 
 
+def pchip_slopes(t, v):
+    """Knot slopes of the monotone piecewise-cubic Hermite interpolant (SciPy's
+    PCHIP: no overshoot, so a cycle's stops stay at zero speed)."""
+    from scipy.interpolate import PchipInterpolator
+    return PchipInterpolator(t, v).derivative()(t)
+
+
+@njit(cache=True)
+def hermite(t, tt, vv, mm):
+    """Cubic Hermite interpolant through (tt, vv) with slopes mm, held at the ends."""
+    n = tt.size
+    if t <= tt[0]:
+        return vv[0]
+    if t >= tt[n - 1]:
+        return vv[n - 1]
+    i = np.searchsorted(tt, t) - 1
+    h = tt[i + 1] - tt[i]
+    s = (t - tt[i]) / h
+    s2 = s * s
+    s3 = s2 * s
+    return ((2 * s3 - 3 * s2 + 1) * vv[i] + (s3 - 2 * s2 + s) * h * mm[i]
+            + (-2 * s3 + 3 * s2) * vv[i + 1] + (s3 - s2) * h * mm[i + 1])
+
+
 @njit(cache=True)
 def _ref(p, t):
+    """Smooth reference speed and previewed acceleration; raw (linear) target speed."""
     n = int(p[N_SCALAR])
-    tt = p[N_SCALAR + 1:N_SCALAR + 1 + n]
-    vv = p[N_SCALAR + 1 + n:N_SCALAR + 1 + 2 * n]
-    v = np.interp(t, tt, vv)
-    a = (np.interp(t + p[TP], tt, vv) - v) / p[TP]
-    return v, a
+    a0 = N_SCALAR + 1
+    tt = p[a0:a0 + n]
+    vv = p[a0 + n:a0 + 2 * n]
+    mm = p[a0 + 2 * n:a0 + 3 * n]
+    v = hermite(t, tt, vv, mm)
+    a = (hermite(t + p[TP], tt, vv, mm) - v) / p[TP]
+    return v, a, np.interp(t, tt, vv)
 
 
 @njit(cache=True)
 def _control(t, x, u, p):
     V = u[0]
-    v_ref, a_prev = _ref(p, t)
+    v_ref, a_prev, v_raw = _ref(p, t)
     e = v_ref - V
     a_road = p[C0] * np.tanh(v_ref / 0.01) + p[C2] * v_ref * abs(v_ref) + p[GSIN]
     a_dem = a_prev + a_road + p[KP] * e + p[KI] * x[0]
@@ -74,7 +106,7 @@ def _control(t, x, u, p):
     else:
         brake = min(-a_dem / p[ABRAKE], 1.0)
         a_sat = -brake * p[ABRAKE]
-    return gas, brake, v_ref, e, a_dem, a_sat
+    return gas, brake, v_raw, e, a_dem, a_sat
 
 
 @njit(cache=True)
@@ -108,7 +140,7 @@ def build(d: dict, cycle_t, cycle_v, *, m_eq: float, vehicle: dict, name: str = 
     s[GSIN] = m * g * math.sin(theta) / m_eq
     t = np.asarray(cycle_t, float)
     v = np.asarray(cycle_v, float)
-    p = np.concatenate([s, [t.size], t, v])
+    p = np.concatenate([s, [t.size], t, v, pchip_slopes(t, v)])
     return Subsystem(name=name, states=STATES, inputs=INPUTS, outputs=OUTPUTS, units=UNITS, params=p,
                      x0=np.zeros(1), derivatives=derivatives, outputs_fn=outputs, feedthrough=INPUTS,
                      atol=np.array([1e-4]), meta=dict(event_actions={}))

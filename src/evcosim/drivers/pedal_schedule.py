@@ -33,9 +33,23 @@ PEDAL_CYCLE = [
     (42, -0.2), (43, 0.6), (48, 0.6), (49, -0.2), (59, -0.2), (60, 0.0),
 ]
 
+def split_command(knots) -> list:
+    """Rows [t, gas, brake] from knots (t, c) of the combined command c = gas - brake,
+    with a knot added where c changes sign so that gas and brake never overlap."""
+    rows = []
+    for (t0, c0), (t1, c1) in zip(knots[:-1], knots[1:]):
+        rows.append([t0, max(c0, 0.0), max(-c0, 0.0)])
+        if c0 * c1 < 0:
+            tz = t0 + (t1 - t0) * c0 / (c0 - c1)
+            rows.append([tz, 0.0, 0.0])
+    t, c = knots[-1]
+    rows.append([t, max(c, 0.0), max(-c, 0.0)])
+    return rows
+
+
 BUILT_IN = {
     "full-throttle": [[0.0, 1.0, 0.0]],
-    "pedal-cycle": [[t, max(c, 0.0), max(-c, 0.0)] for t, c in PEDAL_CYCLE],
+    "pedal-cycle": split_command(PEDAL_CYCLE),
 }
 
 

@@ -147,7 +147,7 @@ def summarise(model, sol: SolveResult, cols: dict, v: np.ndarray, wall_time_s: f
         evcosim_version=__version__,
         scenario=dict(name=model.config["scenario"]["name"], source=sc.source, overrides=sc.overrides,
                       cycle=model.cycle.name if model.cycle is not None else None),
-        status=status, message=message, t_end_s=model.t_end, t_reached_s=float(sol.t_reached),
+        status=status, message=message, warnings=[], t_end_s=model.t_end, t_reached_s=float(sol.t_reached),
         figures=figures,
         energy_audit=audit,
         solver=dict(method=sol.solver, status=sol.status, message=sol.message, **sol.stats.as_dict()),

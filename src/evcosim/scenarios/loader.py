@@ -41,6 +41,7 @@ SOLVER = Schema("solver", [
     Param("h_s", 0.0, "s", "fixed step of fixed-step methods (0: method default)", lo=0.0),
     Param("max_step_s", 0.0, "s", "largest step (0: unbounded)", lo=0.0),
     Param("first_step_s", 0.0, "s", "first step (0: method's choice)", lo=0.0),
+    Param("max_steps", 10_000_000, "-", "most steps before the run is declared failed", kind="int", lo=1),
 ], doc="integrator settings")
 
 OUTPUT = Schema("output", [
