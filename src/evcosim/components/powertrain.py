@@ -74,6 +74,7 @@ ENERGY = (
 (RA, LA, RF, LF, LM, IF0, R0, R1, CAP, Q0, SOC_MIN, SOC_MAX, VSW, RSW, IG, ETA, PEDAL, FWC,
  IA_REGEN, V_CUT, TAU_F, N_BASE, TB_MAX, FRONT, R_WHEEL, N_OCV) = range(26)
 N_SCALAR = 26
+SOC_MARGIN = 1e-9
 
 
 @njit(cache=True)
@@ -159,8 +160,10 @@ def outputs(t, x, u, p, v):
 def events(t, x, u, p, g):
     (Ia, If, U0, SOC, wm, Ui, Tm, T_axle, Tbf, Tbr, U, I, alpha, beta, Ploss, Uoc,
      disc) = operating_point(x, u, p)
-    g[0] = SOC - p[SOC_MIN]
-    g[1] = p[SOC_MAX] - SOC
+    # the margin keeps a run that starts exactly at a limit (SOC 1.0) from
+    # starting on a root; it stops at most 1e-9 beyond the limit
+    g[0] = SOC - p[SOC_MIN] + SOC_MARGIN
+    g[1] = p[SOC_MAX] - SOC + SOC_MARGIN
     g[2] = disc / max(Uoc * Uoc, 1.0)
 
 
