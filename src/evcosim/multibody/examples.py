@@ -144,24 +144,27 @@ def free_body(mass=2.0, inertia=(0.1, 0.2, 0.3), v0=(0.3, -0.2, 0.1), w0=(0.5, 0
 
 
 def chassis_on_springs(mass=400.0, inertia=(120.0, 400.0, 450.0), k=2.0e4, c=2.0e3,
-                       half_track=0.75, half_base=1.3, drop=0.02) -> Model:
-    """A floating chassis resting on four vertical prismatic spring-dampers (wheel
-    posts fixed to the ground); each post is a light body on a prismatic joint, the
-    chassis is joined to the post tops by spherical cuts. Settles to static
-    equilibrium with the four spring forces summing to the weight."""
+                       wheel_mass=20.0, k_tyre=2.0e5, c_tyre=500.0, half_track=0.75,
+                       half_base=1.3, z0=0.5, tilt=(0.02, -0.03)) -> Model:
+    """A floating chassis on four prismatic spring-dampers (the suspension, along the
+    chassis z axis) carrying four wheel bodies that rest on the ground through
+    vertical tyre springs (point-to-point, anchored 5 m below). Starts tilted by
+    ``tilt`` (roll, pitch) and settles to static equilibrium, where the four
+    suspension forces sum to the chassis weight."""
     corners = [(half_base, half_track), (half_base, -half_track), (-half_base, half_track),
                (-half_base, -half_track)]
     bodies = [Body("chassis", mass, inertia=inertia)]
-    joints = [Joint("chassis", "floating", "ground", "chassis", point=(0, 0, 0.5),
-                    q0=(0, 0, -drop, 0, 0, 0))]
-    cuts, forces = [], []
+    joints = [Joint("chassis", "floating", "ground", "chassis",
+                    q0=(0, 0, z0, 0, tilt[1], tilt[0]))]
+    forces = []
     for i, (x, y) in enumerate(corners):
-        n = f"post{i}"
-        bodies.append(Body(n, 1.0, inertia=(1e-3, 1e-3, 1e-3)))
-        joints.append(Joint(n, "prismatic", "ground", n, point=(x, y, 0.5), axis=(0, 0, 1), q0=(-drop,)))
-        forces.append(JointSpring(f"spring{i}", n, stiffness=k, damping=c))
-        cuts.append(Cut(f"mount{i}", "spherical", "chassis", (x, y, 0), n, (0, 0, 0)))
-    return Model("chassis_on_springs", bodies=bodies, joints=joints, cuts=cuts, forces=forces,
+        n = f"wheel{i}"
+        bodies.append(Body(n, wheel_mass, inertia=(0.5, 0.8, 0.5)))
+        joints.append(Joint(f"susp{i}", "prismatic", "chassis", n, point=(x, y, -0.3), axis=(0, 0, 1)))
+        forces.append(JointSpring(f"spring{i}", f"susp{i}", stiffness=k, damping=c))
+        forces.append(Spring(f"tyre{i}", n, (0, 0, 0), "ground", (x, y, -5.0), stiffness=k_tyre,
+                             damping=c_tyre, free_length=5.0 + z0 - 0.3 + 0.01))
+    return Model("chassis_on_springs", bodies=bodies, joints=joints, forces=forces,
                  output_bodies=("chassis",))
 
 

@@ -362,9 +362,10 @@ class Cut:
             raise MultibodyError(f"{w}: unknown type {self.type!r}; allowed {sorted(self.N_EQ)}")
         object.__setattr__(self, "point_a", _vec3(self.point_a, f"{w} point_a"))
         object.__setattr__(self, "point_b", _vec3(self.point_b, f"{w} point_b"))
-        if self.type == "revolute":
-            object.__setattr__(self, "axis_a", _unit(self.axis_a, f"{w} axis_a"))
-            object.__setattr__(self, "axis_b", _unit(self.axis_b, f"{w} axis_b"))
+        conv = _unit if self.type == "revolute" else _vec3
+        object.__setattr__(self, "axis_a", conv(self.axis_a, f"{w} axis_a"))
+        object.__setattr__(self, "axis_b", conv(self.axis_b, f"{w} axis_b"))
+        object.__setattr__(self, "length", float(self.length))
         if self.type == "distance" and not (float(self.length) > 0):
             raise MultibodyError(f"{w}: a distance rod needs length > 0")
         if self.body_a == self.body_b:

@@ -55,12 +55,13 @@ class MultibodySystem:
         Re-choose the partition when cond(Φ_zd) exceeds ``recondition`` times its
         value when the partition was chosen.
     z0, t0 : initial coordinates (default: the joints' q0) and time; the position
-        problem is solved from them (a rough guess is enough).
+        problem is solved from them (a rough guess is enough), keeping ``fixed``
+        coordinates (default: the model's preferred independent ones) at their values.
     """
 
     def __init__(self, model: Model, *, baumgarte_alpha: float = 0.0, work_state: bool = False,
                  project_tol: float = 1e-12, recondition: float = 100.0, z0=None, t0: float = 0.0,
-                 assemble: bool = True):
+                 assemble: bool = True, fixed=None):
         self.model = model
         self.cm = compile_model(model, baumgarte_alpha=baumgarte_alpha, work_state=work_state)
         self.p = self.cm.p.copy()
@@ -81,7 +82,7 @@ class MultibodySystem:
         self.z_guess = np.array([q0[c] for c in self.coordinates]) if z0 is None else np.asarray(z0, float)
         self.zd_guess = np.array([qd0[c] for c in self.coordinates])
         self.t0 = t0
-        self.z0 = self.assemble(self.z_guess, t=t0) if assemble else self.z_guess.copy()
+        self.z0 = self.assemble(self.z_guess, t=t0, fixed=fixed) if assemble else self.z_guess.copy()
         self._nd_fixed = None
         self.choose_partition(self.z0, t0)
         self._nd_fixed = self.nd
