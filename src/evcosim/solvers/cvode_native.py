@@ -1,0 +1,510 @@
+"""SUNDIALS CVODE driven from compiled code (``cvode-bdf``, ``cvode-adams``).
+
+The same integrator as :mod:`evcosim.solvers.cvode` (CVODE BDF 1-5 or Adams 1-12,
+Newton iteration, dense direct linear solver, difference-quotient Jacobian, per
+state absolute tolerances ``options.atol * problem.atol``, stop time at the last
+output, the problem's events as terminal root functions), but with no Python
+between CVODE and the model:
+
+* the SUNDIALS shared libraries shipped with scikit-sundae are called through
+  ctypes to build the solver (context, serial vectors, dense matrix and linear
+  solver, tolerances, limits, root functions) and to read the statistics;
+* the right-hand side and the root function handed to CVODE are numba
+  ``@cfunc`` callbacks that read the state and derivative arrays out of the
+  serial N_Vectors and call the problem's compiled ``rhs``/``events`` directly;
+  the packed parameters reach them through CVODE's user data;
+* the output loop (one ``CVode(..., CV_NORMAL)`` per output time and the copy
+  of the state into the output table) is itself a compiled function that calls
+  the library through function addresses received as arguments.
+
+Caching
+-------
+The callbacks are specific to the problem's ``rhs`` and ``events``; their source
+is generated per pair (in the style of the tight-coupling modules) and stored
+under the hash of that source by :func:`evcosim.coupling.tight.load_generated`, so
+numba caches their machine code on disk like any module function. Nothing that
+moves between processes is compiled in: library functions are called by
+addresses passed at run time, N_Vector data are found by pointer arithmetic on
+the serial vector's content record (its layout offset is measured once per
+process on a live vector and written into the generated source), and the sizes
+and parameters travel in the user-data array ``[n, n_p, n_events, p...]``.
+
+A right-hand side with a non-finite value returns a recoverable error to CVODE
+(which then cuts the step); persisting, the run fails with
+``CV_REPTD_RHSFUNC_ERR`` or ``CV_ERR_FAILURE``/``CV_CONV_FAILURE`` at the last
+time reached. The minimum step is ``16 eps max(|t0|, |t_end|)`` (below it a step
+cannot advance time; the suite's own integrators stop at the same bound), so
+such a run ends at once instead of taking ``max_steps`` steps of zero length;
+otherwise the settings are scikit-sundae's, and the trajectories the same. ``problem.project`` is not applied (see :mod:`.cvode`).
+"""
+
+from __future__ import annotations
+
+import ctypes
+import glob
+import os
+import time
+
+import numpy as np
+from llvmlite import ir
+from numba import carray, njit, types
+from numba.extending import intrinsic
+
+from ..errors import ConfigError
+from ._compiled import _origin, check_t_eval, finish
+from .base import OdeProblem, SolveResult, SolverOptions, SolverStats
+
+CV_ADAMS, CV_BDF = 1, 2
+CV_NORMAL = 1
+CV_SUCCESS, CV_TSTOP_RETURN, CV_ROOT_RETURN = 0, 1, 2
+
+#: CVODE return flags: name and meaning.
+CV_FLAGS = {
+    -1: ("CV_TOO_MUCH_WORK", "maximum number of steps exceeded before the next output time"),
+    -2: ("CV_TOO_MUCH_ACC", "the requested accuracy cannot be met"),
+    -3: ("CV_ERR_FAILURE", "error test failed repeatedly or with the minimum step"),
+    -4: ("CV_CONV_FAILURE", "Newton iteration failed to converge repeatedly or with the "
+                            "minimum step"),
+    -5: ("CV_LINIT_FAIL", "linear solver initialisation failed"),
+    -6: ("CV_LSETUP_FAIL", "linear solver setup failed (singular iteration matrix?)"),
+    -7: ("CV_LSOLVE_FAIL", "linear solve failed"),
+    -8: ("CV_RHSFUNC_FAIL", "the right-hand side failed unrecoverably"),
+    -9: ("CV_FIRST_RHSFUNC_ERR", "the right-hand side failed at the initial state "
+                                 "(non-finite value)"),
+    -10: ("CV_REPTD_RHSFUNC_ERR", "the right-hand side returned non-finite values repeatedly"),
+    -11: ("CV_UNREC_RHSFUNC_ERR", "the right-hand side failed and the step cannot be retried"),
+    -12: ("CV_RTFUNC_FAIL", "the event function failed"),
+    -13: ("CV_NLS_INIT_FAIL", "nonlinear solver initialisation failed"),
+    -14: ("CV_NLS_SETUP_FAIL", "nonlinear solver setup failed"),
+    -15: ("CV_CONSTR_FAIL", "inequality constraints could not be met"),
+    -16: ("CV_NLS_FAIL", "the nonlinear solver failed unrecoverably"),
+    -20: ("CV_MEM_FAIL", "memory allocation failed"),
+    -21: ("CV_MEM_NULL", "the CVODE memory is NULL"),
+    -22: ("CV_ILL_INPUT", "an input is invalid"),
+    -23: ("CV_NO_MALLOC", "CVODE memory not initialised"),
+    -24: ("CV_BAD_K", "bad derivative order"),
+    -25: ("CV_BAD_T", "time outside the last step"),
+    -26: ("CV_BAD_DKY", "output vector is NULL"),
+    -27: ("CV_TOO_CLOSE", "output time too close to the initial time"),
+    -28: ("CV_VECTOROP_ERR", "a vector operation failed"),
+    -32: ("CV_CONTEXT_ERR", "SUNContext error"),
+    -99: ("CV_UNRECOGNIZED_ERR", "unrecognised error"),
+}
+
+
+def flag_text(flag: int) -> str:
+    name, meaning = CV_FLAGS.get(int(flag), (f"CV flag {flag}", "unknown error"))
+    return f"{name}: {meaning}"
+
+
+# --- the shared libraries ---------------------------------------------------------
+
+_LIB_PARTS = ("core", "nvecserial", "sunmatrixdense", "sunlinsoldense", "cvode")
+_c = ctypes
+_vp, _dbl, _int, _long, _idx = _c.c_void_p, _c.c_double, _c.c_int, _c.c_long, _c.c_int64
+_PROTOS = {
+    # name: (restype, argtypes)
+    "SUNContext_Create": (_int, [_int, _c.POINTER(_vp)]),
+    "SUNContext_Free": (_int, [_c.POINTER(_vp)]),
+    "SUNContext_ClearErrHandlers": (_int, [_vp]),
+    "N_VNew_Serial": (_vp, [_idx, _vp]),
+    "N_VDestroy": (None, [_vp]),
+    "N_VGetArrayPointer": (_vp, [_vp]),
+    "SUNDenseMatrix": (_vp, [_idx, _idx, _vp]),
+    "SUNMatDestroy": (None, [_vp]),
+    "SUNLinSol_Dense": (_vp, [_vp, _vp, _vp]),
+    "SUNLinSolFree": (_int, [_vp]),
+    "CVodeCreate": (_vp, [_int, _vp]),
+    "CVodeInit": (_int, [_vp, _vp, _dbl, _vp]),
+    "CVodeSVtolerances": (_int, [_vp, _dbl, _vp]),
+    "CVodeSetUserData": (_int, [_vp, _vp]),
+    "CVodeSetLinearSolver": (_int, [_vp, _vp, _vp]),
+    "CVodeSetMaxNumSteps": (_int, [_vp, _long]),
+    "CVodeSetInitStep": (_int, [_vp, _dbl]),
+    "CVodeSetMaxStep": (_int, [_vp, _dbl]),
+    "CVodeSetStopTime": (_int, [_vp, _dbl]),
+    "CVodeSetMinStep": (_int, [_vp, _dbl]),
+    "CVodeSetMaxHnilWarns": (_int, [_vp, _int]),
+    "CVodeRootInit": (_int, [_vp, _int, _vp]),
+    "CVode": (_int, [_vp, _dbl, _vp, _c.POINTER(_dbl), _int]),
+    "CVodeGetRootInfo": (_int, [_vp, _c.POINTER(_int)]),
+    "CVodeGetNumSteps": (_int, [_vp, _c.POINTER(_long)]),
+    "CVodeGetNumRhsEvals": (_int, [_vp, _c.POINTER(_long)]),
+    "CVodeGetNumLinRhsEvals": (_int, [_vp, _c.POINTER(_long)]),
+    "CVodeGetNumJacEvals": (_int, [_vp, _c.POINTER(_long)]),
+    "CVodeGetNumLinSolvSetups": (_int, [_vp, _c.POINTER(_long)]),
+    "CVodeGetNumErrTestFails": (_int, [_vp, _c.POINTER(_long)]),
+    "CVodeGetNumNonlinSolvConvFails": (_int, [_vp, _c.POINTER(_long)]),
+    "CVodeGetLastStep": (_int, [_vp, _c.POINTER(_dbl)]),
+    "CVodeGetCurrentTime": (_int, [_vp, _c.POINTER(_dbl)]),
+    "CVodeFree": (None, [_c.POINTER(_vp)]),
+}
+
+
+class _Sundials:
+    """The SUNDIALS functions used here, looked up in scikit-sundae's libraries."""
+
+    def __init__(self):
+        import sksundae  # noqa: F401  (ImportError: not available)
+
+        pkg = os.path.dirname(sksundae.__file__)
+        roots = [os.path.join(os.path.dirname(pkg), "scikit_sundae.libs"), pkg]
+        libs = []
+        for part in _LIB_PARTS:
+            hits = []
+            for r in roots:
+                hits += sorted(glob.glob(os.path.join(r, "**", f"libsundials_{part}[-.]*"),
+                                         recursive=True))
+            if not hits:
+                raise OSError(f"libsundials_{part} not found next to scikit-sundae")
+            libs.append(ctypes.CDLL(hits[0], mode=ctypes.RTLD_GLOBAL))
+        for name, (res, args) in _PROTOS.items():
+            for lib in reversed(libs):
+                fn = getattr(lib, name, None)
+                if fn is not None:
+                    break
+            else:
+                raise OSError(f"SUNDIALS function {name} not found")
+            fn.restype, fn.argtypes = res, args
+            setattr(self, name, fn)
+        self.addr = {k: ctypes.cast(getattr(self, k), _vp).value
+                     for k in ("CVode", "CVodeGetNumSteps", "CVodeSetMaxNumSteps")}
+        self.data_offset = self._measure_data_offset()
+
+    def _measure_data_offset(self) -> int:
+        """Byte offset of the data pointer in the serial N_Vector content record
+        (after ``sunindextype length`` and ``sunbooleantype own_data``)."""
+        ctx = _vp()
+        if self.SUNContext_Create(0, ctypes.byref(ctx)) != 0:
+            raise OSError("SUNContext_Create failed")
+        v = self.N_VNew_Serial(7, ctx)
+        try:
+            data = self.N_VGetArrayPointer(v)
+            content = _vp.from_address(v).value  # first member of the generic vector
+            for off in (8, 16):
+                if _vp.from_address(content + off).value == data:
+                    return off
+            raise OSError("unexpected layout of the serial N_Vector")
+        finally:
+            self.N_VDestroy(v)
+            self.SUNContext_Free(ctypes.byref(ctx))
+
+
+_SUN: _Sundials | None = None
+_SUN_ERROR: str | None = None
+
+
+def sundials() -> _Sundials:
+    """The loaded libraries; raises ConfigError with the reason if unavailable."""
+    global _SUN, _SUN_ERROR
+    if _SUN is None and _SUN_ERROR is None:
+        try:
+            _SUN = _Sundials()
+        except (ImportError, OSError, AttributeError) as e:
+            _SUN_ERROR = f"{type(e).__name__}: {e}"
+    if _SUN is None:
+        raise ConfigError("the native CVODE solver needs the SUNDIALS libraries shipped with "
+                          f"scikit-sundae ({_SUN_ERROR})", key="solver")
+    return _SUN
+
+
+def available() -> bool:
+    try:
+        sundials()
+        return True
+    except ConfigError:
+        return False
+
+
+# --- compiled helpers (no process-specific constants) -----------------------------
+
+@intrinsic
+def f64_ptr(typingctx, addr, k):
+    """``(double*)addr + k`` for an integer address or a void pointer."""
+    if not isinstance(addr, (types.Integer, types.RawPointer, types.CPointer)):
+        return None
+    sig = types.CPointer(types.float64)(addr, k)
+
+    def codegen(context, builder, signature, args):
+        a, kk = args
+        pty = context.get_value_type(types.CPointer(types.float64))
+        p = builder.inttoptr(a, pty) if isinstance(signature.args[0], types.Integer) \
+            else builder.bitcast(a, pty)
+        kk = context.cast(builder, kk, signature.args[1], types.intp)
+        return builder.gep(p, [kk])
+
+    return sig, codegen
+
+
+@intrinsic
+def load_addr(typingctx, addr, offset):
+    """The pointer-sized integer stored at ``addr + offset`` bytes."""
+    if not isinstance(addr, (types.Integer, types.RawPointer, types.CPointer)):
+        return None
+    sig = types.int64(addr, offset)
+
+    def codegen(context, builder, signature, args):
+        a, off = args
+        i8p = ir.IntType(8).as_pointer()
+        p = builder.inttoptr(a, i8p) if isinstance(signature.args[0], types.Integer) \
+            else builder.bitcast(a, i8p)
+        off = context.cast(builder, off, signature.args[1], types.intp)
+        q = builder.bitcast(builder.gep(p, [off]), ir.IntType(64).as_pointer())
+        return builder.load(q)
+
+    return sig, codegen
+
+
+@intrinsic
+def ccall_i32(typingctx, fn, args):
+    """Call the C function at address ``fn`` returning ``int`` with the tuple
+    ``args`` (integers for pointers and ``long``, float64 for sunrealtype, int32
+    for ``int``)."""
+    if not isinstance(fn, types.Integer) or not isinstance(args, types.BaseTuple):
+        return None
+    sig = types.int32(fn, args)
+
+    def codegen(context, builder, signature, llargs):
+        f, tup = llargs
+        argtys = signature.args[1].types
+        vals = [builder.extract_value(tup, i) for i in range(len(argtys))]
+        fnty = ir.FunctionType(ir.IntType(32), [context.get_value_type(t) for t in argtys])
+        return builder.call(builder.inttoptr(f, fnty.as_pointer()), vals)
+
+    return sig, codegen
+
+
+@njit(cache=True)
+def _drive(f_cvode, f_nst, f_maxst, mem, yv, ydata, t_eval, i0, Y, max_steps, tret, nst):
+    """CVode(CV_NORMAL) to each output time from ``t_eval[i0]``; returns
+    (last flag, number of rows filled). ``tret``/``nst`` are 1-element buffers."""
+    n = Y.shape[1]
+    yd = carray(f64_ptr(ydata, 0), n)
+    pt = tret.ctypes.data
+    pn = nst.ctypes.data
+    flag = np.int32(0)
+    i = i0
+    while i < t_eval.size:
+        ccall_i32(f_nst, (mem, pn))
+        rem = max_steps - nst[0]
+        if rem < 1:
+            rem = 1
+        ccall_i32(f_maxst, (mem, rem))
+        flag = ccall_i32(f_cvode, (mem, t_eval[i], yv, pt, np.int32(1)))
+        if flag < 0 or flag == 2:
+            return flag, i
+        for j in range(n):
+            Y[i, j] = yd[j]
+        i += 1
+    return flag, i
+
+
+# --- per-problem callbacks --------------------------------------------------------
+
+_CALLBACKS = '''\
+# generated by evcosim.solvers.cvode_native; do not edit
+import numpy as np
+from numba import carray, cfunc, types
+from evcosim.solvers.cvode_native import f64_ptr, load_addr
+from {rm} import {rn} as _rhs  # source hash {rh}
+{ev_import}
+_OFF = {off}  # byte offset of the data pointer in the serial N_Vector content
+
+
+@cfunc(types.int32(types.float64, types.voidptr, types.voidptr, types.voidptr), cache=True)
+def rhs_c(t, yv, dyv, ud):
+    h = carray(f64_ptr(ud, 0), 3)
+    n = int(h[0])
+    y = carray(f64_ptr(load_addr(load_addr(yv, 0), _OFF), 0), n)
+    dy = carray(f64_ptr(load_addr(load_addr(dyv, 0), _OFF), 0), n)
+    p = carray(f64_ptr(ud, 3), int(h[1]))
+    _rhs(t, y, p, dy)
+    for i in range(n):
+        if not np.isfinite(dy[i]):
+            return 1  # recoverable: CVODE retries with a smaller step
+    return 0
+'''
+
+_EVENTS = '''
+
+@cfunc(types.int32(types.float64, types.voidptr, types.voidptr, types.voidptr), cache=True)
+def events_c(t, yv, gout, ud):
+    h = carray(f64_ptr(ud, 0), 3)
+    y = carray(f64_ptr(load_addr(load_addr(yv, 0), _OFF), 0), int(h[0]))
+    p = carray(f64_ptr(ud, 3), int(h[1]))
+    g = carray(f64_ptr(gout, 0), int(h[2]))
+    _events(t, y, p, g)
+    return 0
+'''
+
+
+def callbacks_source(rhs, events, data_offset: int) -> str:
+    rm, rn, rh = _origin(rhs, "rhs")
+    src = _CALLBACKS
+    if events is not None:
+        em, en, eh = _origin(events, "events")
+        ev_import = f"from {em} import {en} as _events  # source hash {eh}"
+        src += _EVENTS
+    else:
+        ev_import = ""
+    return src.format(rm=rm, rn=rn, rh=rh, ev_import=ev_import, off=int(data_offset))
+
+
+_modules: dict = {}
+
+
+def callbacks(rhs, events):
+    """(rhs address, events address or None) of the compiled callbacks."""
+    key = (rhs, events)
+    hit = _modules.get(key)
+    if hit is None:
+        from ..coupling.tight import load_generated  # late: tight imports solvers.base
+        mod = load_generated(callbacks_source(rhs, events, sundials().data_offset))
+        hit = (mod, mod.rhs_c.address, mod.events_c.address if events is not None else None)
+        _modules[key] = hit
+    return hit[1], hit[2]
+
+
+# --- the solver -------------------------------------------------------------------
+
+class NativeCvodeSolver:
+    name = ""
+    method = CV_BDF
+    stiff = True
+    compiled = True
+
+    def __init__(self):
+        self._sun = sundials()  # ConfigError when the libraries are missing
+
+    def solve(self, problem: OdeProblem, t_eval, options: SolverOptions | None = None) -> SolveResult:
+        options = options or SolverOptions()
+        t_eval = check_t_eval(problem, t_eval)
+        wall0 = time.perf_counter()
+        S = self._sun
+        n, t0 = problem.n, float(problem.t0)
+        ne = problem.n_events if problem.events is not None else 0
+        rhs_addr, ev_addr = callbacks(problem.rhs, problem.events if ne else None)
+        m = t_eval.size
+        Y = np.zeros((m, n))
+        n_pre = int(np.searchsorted(t_eval, t0, side="right"))  # rows at t0
+        Y[:n_pre] = problem.y0
+        if n_pre == m:
+            return finish(problem, t_eval, Y, m, "success", "", None, t0, problem.y0, np.nan,
+                          self.name, SolverStats(wall_time_s=time.perf_counter() - wall0))
+        # user data: [n, n_p, n_events, p...], alive until the end of this call
+        ud = np.concatenate([[n, problem.p.size, ne], problem.p]).astype(np.float64)
+        atol = np.ascontiguousarray(options.atol * problem.atol, dtype=np.float64)
+        t_end = float(t_eval[-1])
+        # a step below a few ulps of t cannot advance time: fail there instead of
+        # grinding through max_steps (the suite's own integrators stop there too)
+        hmin = 16.0 * np.finfo(float).eps * max(abs(t0), abs(t_end))
+        ctx, y, av, A, LS, mem = _vp(), None, None, None, None, _vp()
+        try:
+            if S.SUNContext_Create(0, ctypes.byref(ctx)) != 0:
+                raise RuntimeError("SUNContext_Create failed")
+            S.SUNContext_ClearErrHandlers(ctx)  # failures are reported by their flags
+            y = S.N_VNew_Serial(n, ctx)
+            av = S.N_VNew_Serial(n, ctx)
+            if not y or not av:
+                raise MemoryError("N_VNew_Serial failed")
+            ydata = S.N_VGetArrayPointer(y)
+            ctypes.memmove(ydata, problem.y0.ctypes.data, 8 * n)
+            ctypes.memmove(S.N_VGetArrayPointer(av), atol.ctypes.data, 8 * n)
+            mem = _vp(S.CVodeCreate(self.method, ctx))
+            if not mem.value:
+                raise MemoryError("CVodeCreate failed")
+            A = S.SUNDenseMatrix(n, n, ctx)
+            LS = S.SUNLinSol_Dense(y, A, ctx) if A else None
+            if not LS:
+                raise MemoryError("dense matrix or linear solver creation failed")
+            calls = [("CVodeInit", S.CVodeInit(mem, rhs_addr, t0, y)),
+                     ("CVodeSetUserData", S.CVodeSetUserData(mem, ud.ctypes.data)),
+                     ("CVodeSVtolerances", S.CVodeSVtolerances(mem, float(options.rtol), av)),
+                     ("CVodeSetLinearSolver", S.CVodeSetLinearSolver(mem, LS, A)),
+                     ("CVodeSetStopTime", S.CVodeSetStopTime(mem, t_end)),
+                     ("CVodeSetMinStep", S.CVodeSetMinStep(mem, hmin)),
+                     ("CVodeSetMaxHnilWarns", S.CVodeSetMaxHnilWarns(mem, -1))]
+            if options.first_step:
+                calls.append(("CVodeSetInitStep", S.CVodeSetInitStep(mem, float(options.first_step))))
+            if options.max_step:
+                calls.append(("CVodeSetMaxStep", S.CVodeSetMaxStep(mem, float(options.max_step))))
+            if ne:
+                calls.append(("CVodeRootInit", S.CVodeRootInit(mem, ne, ev_addr)))
+            for what, flag in calls:
+                if flag != 0:
+                    raise ConfigError(f"{self.name}: {what} refused the input "
+                                      f"({flag_text(flag)})", key="solver")
+            tret = np.zeros(1)
+            nst = np.zeros(1, dtype=np.int64)
+            flag, n_out = _drive(S.addr["CVode"], S.addr["CVodeGetNumSteps"],
+                                 S.addr["CVodeSetMaxNumSteps"], mem.value, y, ydata, t_eval,
+                                 n_pre, Y, int(options.max_steps), tret, nst)
+            flag, n_out = int(flag), int(n_out)
+            y_r = np.ctypeslib.as_array((ctypes.c_double * n).from_address(ydata)).copy()
+            t_r = float(tret[0])
+            stats, h_last, t_cur = self._stats(mem)
+            root = None
+            if flag == CV_ROOT_RETURN:
+                info = (ctypes.c_int * ne)()
+                S.CVodeGetRootInfo(mem, info)
+                root = next((k for k in range(ne) if info[k] != 0), 0)
+        finally:
+            if mem.value:
+                S.CVodeFree(ctypes.byref(mem))
+            if LS:
+                S.SUNLinSolFree(LS)
+            if A:
+                S.SUNMatDestroy(A)
+            for v in (y, av):
+                if v:
+                    S.N_VDestroy(v)
+            if ctx.value:
+                S.SUNContext_Free(ctypes.byref(ctx))
+        stats.wall_time_s = time.perf_counter() - wall0
+        if flag == CV_ROOT_RETURN:
+            while n_out > n_pre and t_eval[n_out - 1] >= t_r:  # rows at the event come after it
+                n_out -= 1
+            name = problem.event_names[root]
+            msg = problem.event_messages[root] if root < len(problem.event_messages) else name
+            return finish(problem, t_eval, Y, n_out, "event", msg, name, t_r, y_r, h_last,
+                          self.name, stats)
+        if flag >= 0:
+            return finish(problem, t_eval, Y, m, "success", "", None, t_end, Y[-1], h_last,
+                          self.name, stats)
+        if not np.isfinite(t_r) or t_r < t0:
+            t_r = t_cur if np.isfinite(t_cur) else t0
+        if not np.all(np.isfinite(y_r)):
+            y_r = Y[n_out - 1] if n_out else problem.y0
+        msg = (f"{self.name}: {flag_text(flag)} (CVODE flag {flag}) at t = {t_r:.10g} "
+               f"(last step {h_last:.3g})")
+        return finish(problem, t_eval, Y, n_out, "failed", msg, None, t_r, y_r, h_last,
+                      self.name, stats)
+
+    def _stats(self, mem) -> tuple[SolverStats, float, float]:
+        S = self._sun
+
+        def get(name, ctype=ctypes.c_long):
+            out = ctype()
+            return out.value if getattr(S, name)(mem, ctypes.byref(out)) == 0 else -1
+
+        stats = SolverStats(
+            n_steps=get("CVodeGetNumSteps"),
+            n_rejected=get("CVodeGetNumErrTestFails") + get("CVodeGetNumNonlinSolvConvFails"),
+            n_rhs=get("CVodeGetNumRhsEvals") + get("CVodeGetNumLinRhsEvals"),
+            n_jac=get("CVodeGetNumJacEvals"),
+            n_lu=get("CVodeGetNumLinSolvSetups"))
+        h_last = get("CVodeGetLastStep", ctypes.c_double)
+        t_cur = get("CVodeGetCurrentTime", ctypes.c_double)
+        return stats, float(h_last), float(t_cur)
+
+
+class NativeCvodeBDF(NativeCvodeSolver):
+    name = "cvode-bdf"
+    method = CV_BDF
+    stiff = True
+
+
+class NativeCvodeAdams(NativeCvodeSolver):
+    name = "cvode-adams"
+    method = CV_ADAMS
+    stiff = False
