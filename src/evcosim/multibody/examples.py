@@ -51,9 +51,10 @@ def prismatic_spring(mass=2.0, k=800.0, c=0.0, x0=0.05, v0=0.0, gravity=True) ->
 def top(mass=1.0, l=0.1, I1=2e-3, I3=4e-3, theta=0.5, spin=150.0, precession=None) -> Model:
     """A heavy symmetric top on a spherical joint at the origin (zxz Euler angles:
     precession psi, nutation theta, spin phi); centre of mass at l on the body z axis.
-    Default ``precession`` is the slow steady rate of the gyroscopic formula."""
+    I1, I3 are the moments about the centre of mass; default ``precession`` is the
+    slow steady rate (:func:`steady_precession` with I1 + m l^2 about the pivot)."""
     if precession is None:
-        precession = steady_precession(mass, l, I1, I3, theta, spin)[0]
+        precession = steady_precession(mass, l, I1 + mass * l * l, I3, theta, spin)[0]
     return Model("top", bodies=[Body("top", mass, com=(0, 0, l), inertia=(I1, I1, I3))],
                  joints=[Joint("pivot", "spherical", "ground", "top", sequence="zxz",
                                q0=(0.0, theta, 0.0), qd0=(precession, 0.0, spin))])
@@ -61,8 +62,8 @@ def top(mass=1.0, l=0.1, I1=2e-3, I3=4e-3, theta=0.5, spin=150.0, precession=Non
 
 def steady_precession(m, l, I1, I3, theta, spin):
     """Steady precession rates (slow, fast) of a heavy symmetric top: the roots Ω of
-    (I3 - I1) cosθ Ω² + I3 φ̇ Ω - m g l = 0 (φ̇ the spin relative to the precessing
-    frame, θ the tilt from the vertical)."""
+    (I3 - I1) cosθ Ω² + I3 φ̇ Ω - m g l = 0 (I1 the transverse moment about the pivot,
+    φ̇ the spin relative to the precessing frame, θ the tilt from the vertical)."""
     a = (I3 - I1) * np.cos(theta)
     b = I3 * spin
     c = -m * G * l

@@ -279,15 +279,15 @@ class MultibodySystem:
         return Rz @ np.asarray(zddi, float) + self._ws("W_Sc", self.nz)
 
     def initial_state(self, z, zd_guess=None, t: float = 0.0) -> np.ndarray:
-        """y0 = [z; ż_i]: velocities solved from the given ones (coordinates with a
-        non-zero qd0 and the preferred independent ones are kept, the rest follow)."""
+        """y0 = [z; ż_i]: velocity problem from the given speeds (coordinates with a
+        non-zero qd0 are kept, the others follow by minimum-norm least squares)."""
         zd_guess = np.zeros(self.nz) if zd_guess is None else np.asarray(zd_guess, float)
         zd = zd_guess.copy()
         if self.nm:
             J = self.jacobian(z, t)
             phit = np.zeros(self.nm)
             constraint_phit(self.p, t, phit)
-            keep = set(self._qd0_given) | set(self.model.independent)
+            keep = set(self._qd0_given)
             spec = np.array([self.cindex[c] in [self.cindex[k] for k in keep] for c in self.coordinates])
             free = ~spec
             rhs = -phit - J[:, spec] @ zd[spec]
