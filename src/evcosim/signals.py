@@ -13,27 +13,29 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from ._numeric import interp1
+
 from .errors import ModelError
 from .subsystem import Subsystem
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def table_value(p, t, c):
     """Column ``c`` of the packed table ``p`` at time ``t`` (linear, held at the ends)."""
     n = int(p[0])
     tt = p[2:2 + n]
     a = 2 + n + c * n
-    return np.interp(t, tt, p[a:a + n])
+    return interp1(t, tt, p[a:a + n])
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def table_outputs(t, x, u, p, v):
     nc = int(p[1])
     for c in range(nc):
         v[c] = table_value(p, t, c)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def no_derivatives(t, x, u, p, dx):
     return
 

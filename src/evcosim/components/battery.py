@@ -26,6 +26,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from .._numeric import interp1
+
 from ..errors import ConfigError
 from ..params import Param, Schema
 
@@ -72,10 +74,10 @@ def pack_values(b: dict, *, source=None) -> dict:
                 ocv_soc=soc, ocv_V=ns * ocv, U_nominal=ns * b["U_nominal_cell_V"])
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def open_circuit_voltage(soc, soc_pts, ocv_pts):
     """Pack Uoc [V] at ``soc`` by linear interpolation (held at the table ends)."""
-    return np.interp(soc, soc_pts, ocv_pts)
+    return interp1(soc, soc_pts, ocv_pts)
 
 
 @njit(cache=True)

@@ -77,7 +77,7 @@ N_SCALAR = 26
 SOC_MARGIN = 1e-9
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def operating_point(x, u, p):
     """All algebraic quantities of the powertrain at state x and inputs u.
 
@@ -108,7 +108,7 @@ def operating_point(x, u, p):
     return Ia, If, U0, SOC, wm, Ui, Tm, T_axle, Tbf, Tbr, U, I, alpha, beta, Ploss, Uoc, disc
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def derivatives(t, x, u, p, dx):
     (Ia, If, U0, SOC, wm, Ui, Tm, T_axle, Tbf, Tbr, U, I, alpha, beta, Ploss, Uoc,
      disc) = operating_point(x, u, p)
@@ -129,7 +129,7 @@ def derivatives(t, x, u, p, dx):
     dx[13] = max(-P, 0.0)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def outputs(t, x, u, p, v):
     (Ia, If, U0, SOC, wm, Ui, Tm, T_axle, Tbf, Tbr, U, I, alpha, beta, Ploss, Uoc,
      disc) = operating_point(x, u, p)
@@ -156,7 +156,7 @@ def outputs(t, x, u, p, v):
     v[20] = 0.5 * (p[LA] * Ia * Ia + p[LF] * If * If)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def events(t, x, u, p, g):
     (Ia, If, U0, SOC, wm, Ui, Tm, T_axle, Tbf, Tbr, U, I, alpha, beta, Ploss, Uoc,
      disc) = operating_point(x, u, p)

@@ -102,6 +102,15 @@ class Assembly:
             self.v_slices[s.name] = (iv, iv + s.n_v)
             ix, ip, iv = ix + s.n_x, ip + s.params.size, iv + s.n_v
         self.n_x, self.n_p, self.n_v = ix, ip, iv
+        # scratch for the exchanged signals at the end of p: the generated functions
+        # allocate nothing per evaluation (an allocation costs more than a component)
+        self.u_scratch, self.v_scratch = {}, {}
+        for s in self.subsystems:
+            self.u_scratch[s.name] = (ip, ip + max(s.n_u, 1))
+            ip += max(s.n_u, 1)
+            self.v_scratch[s.name] = (ip, ip + max(s.n_v, 1))
+            ip += max(s.n_v, 1)
+        self.n_scratch = ip - self.n_p
         self.state_names = tuple(f"{s.name}.{n}" for s in self.subsystems for n in s.states)
         self.output_names = tuple(f"{s.name}.{n}" for s in self.subsystems for n in s.outputs)
         self.units = {f"{s.name}.{n}": s.units.get(n, "") for s in self.subsystems
@@ -165,8 +174,10 @@ class Assembly:
             B = []
             for s in self.subsystems:
                 k = idx[s.name]
-                B.append(f"    u{k} = np.zeros({max(s.n_u, 1)})")
-                B.append(f"    v{k} = np.zeros({max(s.n_v, 1)})")
+                ua, ub = self.u_scratch[s.name]
+                va, vb = self.v_scratch[s.name]
+                B.append(f"    u{k} = p[{ua}:{ub}]")
+                B.append(f"    v{k} = p[{va}:{vb}]")
             for name in self._order:
                 s = self.by_name[name]
                 k = idx[name]
@@ -218,7 +229,12 @@ class Assembly:
     # --- problems ------------------------------------------------------------
     @property
     def params(self) -> np.ndarray:
-        return np.concatenate([s.params for s in self.subsystems]) if self.subsystems else np.zeros(0)
+        """Packed parameters of all subsystems followed by the signal scratch area.
+
+        The generated functions write exchanged inputs and outputs into the scratch
+        area; nothing reads it before writing, so sharing one ``p`` across calls is
+        safe, but concurrent calls need a ``p`` each."""
+        return np.concatenate([s.params for s in self.subsystems] + [np.zeros(self.n_scratch)])
 
     @property
     def x0(self) -> np.ndarray:

@@ -28,6 +28,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from .._numeric import interp1
+
 from ..params import Param, Schema
 from ..subsystem import Subsystem
 
@@ -60,7 +62,7 @@ def pchip_slopes(t, v):
     return PchipInterpolator(t, v).derivative()(t)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def hermite(t, tt, vv, mm):
     """Cubic Hermite interpolant through (tt, vv) with slopes mm, held at the ends."""
     n = tt.size
@@ -77,7 +79,7 @@ def hermite(t, tt, vv, mm):
             + (-2 * s3 + 3 * s2) * vv[i + 1] + (s3 - s2) * h * mm[i + 1])
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _ref(p, t):
     """Smooth reference speed and previewed acceleration; raw (linear) target speed."""
     n = int(p[N_SCALAR])
@@ -87,10 +89,10 @@ def _ref(p, t):
     mm = p[a0 + 2 * n:a0 + 3 * n]
     v = hermite(t, tt, vv, mm)
     a = (hermite(t + p[TP], tt, vv, mm) - v) / p[TP]
-    return v, a, np.interp(t, tt, vv)
+    return v, a, interp1(t, tt, vv)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _control(t, x, u, p):
     V = u[0]
     v_ref, a_prev, v_raw = _ref(p, t)
@@ -109,7 +111,7 @@ def _control(t, x, u, p):
     return gas, brake, v_raw, e, a_dem, a_sat
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def derivatives(t, x, u, p, dx):
     gas, brake, v_ref, e, a_dem, a_sat = _control(t, x, u, p)
     aw = 0.0
@@ -118,7 +120,7 @@ def derivatives(t, x, u, p, dx):
     dx[0] = e + aw
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def outputs(t, x, u, p, v):
     gas, brake, v_ref, e, a_dem, a_sat = _control(t, x, u, p)
     v[0] = gas

@@ -60,7 +60,7 @@ UNITS = dict(theta_m="rad", wm="rad/s", E_load="J", E_drive="J", T_axle="N m", o
 M, RHO_CXA, G, F0, FV, FVN, SIN_T, COS_T, FIN, R, IG, ETA, JM, VEPS = range(14)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def load_force(V, p):
     """Road load F(V) [N] at vehicle speed V [m/s]."""
     sg = math.tanh(V / p[VEPS])
@@ -69,7 +69,7 @@ def load_force(V, p):
             + p[M] * p[G] * p[SIN_T] + p[FIN] * sg)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def derivatives(t, x, u, p, dx):
     wm = x[1]
     V = wm * p[R] / p[IG]
@@ -80,7 +80,7 @@ def derivatives(t, x, u, p, dx):
     dx[3] = u[0] * wm / p[IG]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def outputs(t, x, u, p, v):
     wm = x[1]
     V = wm * p[R] / p[IG]

@@ -88,7 +88,7 @@ ENERGY = (
 (M, RHO_CXA, G, F0, FV, FVN, SIN_T, COS_T, MU, R, MT, JF, LR_L, H_L, B, C, E, VLO, VEPS, WEPS) = range(20)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def forces(x, u, p):
     """(Fx, Fz_f, slip, F_aero, F_roll, F_grade, F_brake_rear, T_brake_front_eff); the
     outputs use only the states (no direct feedthrough from the torque inputs)."""
@@ -108,7 +108,7 @@ def forces(x, u, p):
     return Fx, Fz, kappa, Fa, Fr, Fg, Fbr, Tbf
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def derivatives(t, x, u, p, dx):
     V, w = x[1], x[2]
     Fx, Fz, kappa, Fa, Fr, Fg, Fbr, Tbf = forces(x, u, p)
@@ -122,7 +122,7 @@ def derivatives(t, x, u, p, dx):
     dx[7] = u[0] * w
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def outputs(t, x, u, p, v):
     s, V, w = x[0], x[1], x[2]
     Fx, Fz, kappa, Fa, Fr, Fg, Fbr, Tbf = forces(x, u, p)
