@@ -145,7 +145,8 @@ def free_body(mass=2.0, inertia=(0.1, 0.2, 0.3), v0=(0.3, -0.2, 0.1), w0=(0.5, 0
 
 
 def chassis_on_springs(mass=400.0, inertia=(120.0, 400.0, 450.0), k=2.0e4, c=2.0e3,
-                       wheel_mass=20.0, k_tyre=2.0e5, c_tyre=500.0, half_track=0.75,
+                       wheel_mass=20.0, k_tyre=2.0e5, c_tyre=500.0, k_shear=1.0e5, c_shear=5.0e3,
+                       half_track=0.75,
                        half_base=1.3, z0=0.5, tilt=(0.02, -0.03)) -> Model:
     """A floating chassis on four prismatic spring-dampers (the suspension, along the
     chassis z axis) carrying four wheel bodies that rest on the ground through
@@ -165,6 +166,10 @@ def chassis_on_springs(mass=400.0, inertia=(120.0, 400.0, 450.0), k=2.0e4, c=2.0
         forces.append(JointSpring(f"spring{i}", f"susp{i}", stiffness=k, damping=c))
         forces.append(Spring(f"tyre{i}", n, (0, 0, 0), "ground", (x, y, -5.0), stiffness=k_tyre,
                              damping=c_tyre, free_length=5.0 + z0 - 0.3 + 0.01))
+        zw = z0 - 0.3
+        for axis, (dx, dy) in (("x", (50.0, 0.0)), ("y", (0.0, 50.0))):  # tyre shear
+            forces.append(Spring(f"tyre{i}_{axis}", n, (0, 0, 0), "ground", (x + dx, y + dy, zw),
+                                 stiffness=k_shear, damping=c_shear, free_length=50.0))
     return Model("chassis_on_springs", bodies=bodies, joints=joints, forces=forces,
                  output_bodies=("chassis",))
 
