@@ -145,9 +145,12 @@ class _Sundials:
     """The SUNDIALS functions used here, looked up in scikit-sundae's libraries."""
 
     def __init__(self):
-        import sksundae  # noqa: F401  (ImportError: not available)
+        import importlib.util
 
-        pkg = os.path.dirname(sksundae.__file__)
+        spec = importlib.util.find_spec("sksundae")  # located, not imported
+        if spec is None or not spec.origin:
+            raise ImportError("scikit-sundae is not installed")
+        pkg = os.path.dirname(spec.origin)
         roots = [os.path.join(os.path.dirname(pkg), "scikit_sundae.libs"), pkg]
         libs = []
         for part in _LIB_PARTS:
