@@ -289,3 +289,18 @@ def load_generated(source: str) -> ModuleType:
     sys.modules[name] = mod
     spec.loader.exec_module(mod)
     return mod
+
+
+def standalone(sub: Subsystem, t, inputs) -> Assembly:
+    """``sub`` on its own, its inputs following a recorded history.
+
+    ``t`` (m,) [s] and ``inputs`` (m, n_u) in the order of ``sub.inputs``, linearly
+    interpolated (held after the last time). The subsystem object is used
+    unchanged; the history comes from a stateless table source.
+    """
+    from ..signals import table_source
+    inputs = np.asarray(inputs, float).reshape(len(t), -1)
+    if inputs.shape[1] != sub.n_u:
+        raise ModelError(f"{sub.name}: {inputs.shape[1]} input columns for inputs {sub.inputs}")
+    src = table_source("inputs", t, inputs, sub.inputs)
+    return Assembly([src, sub], [(f"inputs.{i}", f"{sub.name}.{i}") for i in sub.inputs])
