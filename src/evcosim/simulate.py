@@ -49,9 +49,10 @@ def run_model(model: Model, *, method: str | None = None, options: SolverOptions
     cols, units, v = build_columns(model, sol)
     if sol.event and sol.event.endswith("power_limit") and sol.t.size:
         pt = model.roles["powertrain"]
-        asked = (cols[f"{pt}.Ua"][-1] * cols[f"{pt}.Ia"][-1] + cols[f"{pt}.Uf"][-1] * cols[f"{pt}.If"][-1]
-                 + cols[f"{pt}.P_conv_loss"][-1])
-        message += f"; power asked {asked / 1e3:.1f} kW at the converter"
+        U, I = cols[f"{pt}.U_batt"][-1], cols[f"{pt}.I_batt"][-1]
+        message += (f"; the converter draws {I:.0f} A ({U * I / 1e3:.1f} kW, armature current "
+                    f"{cols[f'{pt}.Ia'][-1]:.0f} A) and the terminal voltage has collapsed to {U:.0f} V "
+                    f"(open circuit {cols[f'{pt}.Uoc'][-1]:.0f} V)")
     wall = time.perf_counter() - t0
     summary = summarise(model, sol, cols, v, wall, status, message)
     res = summary["energy_audit"].get("relative_residual", 0.0)

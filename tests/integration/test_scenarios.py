@@ -122,3 +122,12 @@ def test_soc_limit_stops_or_errors_as_configured():
     assert r.t[-1] < 10.0
     r = simulate("full-throttle", ["battery.soc0=0.001", "battery.soc_min=0.0"])
     assert r.status == "error" and "soc_min" in r.message and "t = " in r.message
+
+
+def test_power_beyond_the_pack_is_an_error_with_time_and_power():
+    """A motor with almost no armature resistance asks for more current than the pack
+    can deliver: the run stops with the time and the power, no NaN."""
+    r = simulate("full-throttle", ["motor.Ra_ohm=0.001", "motor.La_H=0.0005"])
+    assert r.status == "error"
+    assert "t = " in r.message and "kW" in r.message and "cannot deliver" in r.message
+    assert np.all(np.isfinite(r["powertrain.Ia"]))

@@ -565,7 +565,8 @@ class MultibodySystem:
             act = self.active_rows
             lam[act] = np.linalg.solve(J[np.ix_(act, part[:nd])].T, (Qz - Mz @ zdd)[part[:nd]])
         from . import compile as c
-        NI = self.p[int(self.p[c.H_NODEI]):].reshape(-1, 4)[:nn]
+        a0 = int(self.p[c.H_NODEI])
+        NI = self.p[a0:a0 + 4 * nn].reshape(nn, 4)
         B = self._ws("W_B", 6 * nn).reshape(nn, 6)
         E = self._ws("W_E", 6 * nn).reshape(nn, 6)
         Mb = self._ws("W_Mb", 36 * nn).reshape(nn, 6, 6)
