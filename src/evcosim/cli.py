@@ -1,4 +1,4 @@
-"""Command line: ``evcosim run | plot | list | show | params``.
+"""Command line: ``evcosim run | plot | study | list | show | params``.
 
 Bad input prints one line naming the key, file and line and what is allowed, and
 exits 2; a run that ends on a physical limit or a solver failure writes its
@@ -128,6 +128,23 @@ def cmd_params(args) -> int:
     return 0
 
 
+def cmd_study(args) -> int:
+    from .study import format_table, run_study, work_precision_plot
+    methods = args.methods.split(",") if args.methods else None
+    rtols = tuple(float(x) for x in args.rtols.split(","))
+    rows, _ = run_study(args.scenario, args.set, methods=methods, rtols=rtols, repeats=args.repeats,
+                        progress=lambda r: print(f"  {r.method} {r.setting}: {r.status}, {r.wall_ms:.1f} ms, "
+                                                 f"error {r.error:.1e}", file=sys.stderr))
+    table = format_table(rows)
+    print(table)
+    out = Path(args.out) if args.out else Path("out") / f"study-{Path(args.scenario).stem}"
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "study.md").write_text(table + "\n")
+    work_precision_plot(rows, out / "work_precision.png")
+    print(f"table and work-precision diagram in {out}/", file=sys.stderr)
+    return 0
+
+
 def parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="evcosim", description="Forward-facing EV simulation")
     sub = ap.add_subparsers(dest="command")
@@ -145,6 +162,14 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("outdir")
     p.add_argument("--to", help="folder for the PNG files (default: the run folder)")
     p.set_defaults(func=cmd_plot)
+    st = sub.add_parser("study", help="every integrator against a tight reference: table and work-precision plot")
+    st.add_argument("scenario", nargs="?", default="full-throttle")
+    st.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE")
+    st.add_argument("--methods", help="comma-separated integrators (default: all)")
+    st.add_argument("--rtols", default="1e-3,1e-5,1e-7", help="comma-separated relative tolerances")
+    st.add_argument("--repeats", type=int, default=3)
+    st.add_argument("--out", help="folder for study.md and work_precision.png")
+    st.set_defaults(func=cmd_study)
     sub.add_parser("list", help="built-in scenarios, solvers and cycles").set_defaults(func=cmd_list)
     s = sub.add_parser("show", help="print a built-in scenario file (to copy and edit)")
     s.add_argument("scenario")
