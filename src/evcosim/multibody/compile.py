@@ -263,7 +263,7 @@ def compile_model(model: Model, baumgarte_alpha: float = 0.0, work_state: bool =
     off = 0
     for i, d in enumerate(model.driven):
         kind, data = _driven_data(d)
-        DRV[i] = (cindex[d.coordinate], kind, off, len(data) if kind != DRV_SPLINE else len(d.t), row)
+        DRV[i] = (cindex[d.coordinate], kind, off, len(d.t) if kind in (DRV_TABLE, DRV_SPLINE) else len(data), row)
         ddata.append(data)
         off += len(data)
         rows.append(f"driven[{d.coordinate}]")
