@@ -113,13 +113,14 @@ def main(argv=None):
     print(f"warm wall time of one solve, median of {a.repeat} (warm-up excluded), CVODE BDF, "
           "scenario tolerances")
     head = (f"{'scenario':14s} {'n':>3s} {'outputs':>7s} {'steps':>6s} {'rhs':>6s} "
-            f"{'scikit-sundae':>13s} {'native':>9s} {'speed-up':>8s} {'max diff':>9s}")
+            f"{'scikit-sundae':>13s} {'native':>9s} {'(min)':>9s} {'speed-up':>8s} {'max diff':>9s}")
     print(head)
     print("-" * len(head))
     for name in a.scenarios:
         w = warm(name, a.repeat)
         print(f"{name:14s} {w['n']:3d} {w['n_out']:7d} {w['steps']:6d} {w['n_rhs']:6d} "
-              f"{w['py'] * 1e3:10.2f} ms {w['native'] * 1e3:6.2f} ms {w['py'] / w['native']:7.1f}x "
+              f"{w['py'] * 1e3:10.2f} ms {w['native'] * 1e3:6.2f} ms {w['native_min'] * 1e3:6.2f} ms "
+              f"{w['py'] / w['native']:7.1f}x "
               f"{w['diff']:9.1e}")
     print("\nfirst native solve in a new process (numba disk cache warm)")
     print(f"{'scenario':14s} {'numba start-up':>14s} {'first solve':>11s}")
