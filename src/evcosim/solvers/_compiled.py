@@ -153,11 +153,18 @@ class CompiledSolver:
         project = problem.project
         chunk = 1 if project is not None else -1
         while True:
+            steps_before = ist[0]
             code = mod.run(t_eval, Y, y, f, G, ne, problem.p, atol, float(options.rtol), t_end,
                            hmax, int(options.max_steps), chunk, True, fst, ist, J, M, piv, K)
-            if code != CHUNK:
+            if project is None or code not in (CHUNK, DONE) or ist[0] == steps_before:
                 break
-            y[:] = project(fst[0], y)
+            y[:] = project(fst[0], y.copy())
+            i = int(ist[5]) - 1
+            while i >= 0 and t_eval[i] >= fst[0]:  # rows at the step's end: projected state
+                Y[i] = y
+                i -= 1
+            if code == DONE:
+                break
         stats = SolverStats(n_steps=int(ist[0]), n_rejected=int(ist[1]), n_rhs=int(ist[2]),
                             n_jac=int(ist[3]), n_lu=int(ist[4]),
                             wall_time_s=time.perf_counter() - wall0)

@@ -1,4 +1,4 @@
-"""SUNDIALS CVODE through scikit-sundae (``cvode-bdf``, ``cvode-adams``).
+"""SUNDIALS CVODE through scikit-sundae (``cvode-bdf-py``, ``cvode-adams-py``).
 
 CVODE (Hindmarsh et al., "SUNDIALS: Suite of nonlinear and differential/algebraic
 equation solvers", ACM TOMS 31, 2005; Gardner et al., ACM TOMS 48, 2022) in
@@ -191,12 +191,12 @@ class CvodeSolver:
 
 
 class CvodeBDF(CvodeSolver):
-    name = "cvode-bdf"
+    name = "cvode-bdf-py"
     method = "BDF"
     stiff = True
 
 
 class CvodeAdams(CvodeSolver):
-    name = "cvode-adams"
+    name = "cvode-adams-py"
     method = "Adams"
     stiff = False

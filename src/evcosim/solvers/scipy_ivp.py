@@ -212,6 +212,10 @@ class ScipySolver:
                     solver.f = fun(t1, yp)
                 if ev is not None:
                     g_prev = ev(t1, yp)
+                j = i_out - 1
+                while j >= 0 and t_eval[j] >= t1:  # rows at the step's end: projected state
+                    Y[j] = yp
+                    j -= 1
             y = solver.y.copy()
         if solver.status == "failed":
             return done("failed", f"{self.name}: failed at t = {solver.t:.10g}", t_r=solver.t,
