@@ -30,6 +30,6 @@ def nan_after(t, y, p, dy):
 
 @njit(cache=True)
 def smooth(t, y, p, dy):
-    """A smooth nonlinear problem: y0' = -y1 (1 + 0.1 sin t) ... (orbit-like)."""
+    """A smooth nonlinear problem: a forced Van der Pol-like oscillator, damping p[0]."""
     dy[0] = y[1]
     dy[1] = -y[0] - 0.5 * (y[0] * y[0] - 1.0) * y[1] * p[0] + 0.1 * np.cos(t)
