@@ -15,8 +15,16 @@ cached by numba like any module function. The source names the files defining
 module instead of a stale cached loop.
 
 Projection (``OdeProblem.project``) runs the loop one accepted step per call and
-applies the projection from Python in between; without it the whole run is one
-compiled call.
+applies the projection from Python in between (the derivative is then evaluated
+again at the projected state, counted in the statistics; output rows at the
+step's end get the projected state); without it the whole run is one compiled
+call.
+
+Measured (10-state stiff problem, 2-core machine): the first solve of a process
+takes 3-6 s per method with a cold cache and 0.015 s with a warm one (0.17 s for
+the first compiled integrator of a process, which pays numba's cache loader
+start-up), where a loop taking the dispatcher as an argument compiled again,
+about 0.7 s for a one-line loop, in every process.
 """
 
 from __future__ import annotations

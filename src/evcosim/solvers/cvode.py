@@ -21,6 +21,11 @@ and accepted only if the counters read through it agree with the ones the
 wrapper reports (otherwise the fields stay -1). ``problem.project`` is not
 applied: CVODE keeps its own history, and restarting it after every step would
 defeat the one-call design.
+
+The registry's ``cvode-bdf``/``cvode-adams`` are the same integrator driven from
+compiled callbacks (:mod:`evcosim.solvers.cvode_native`); this module is the
+plain scikit-sundae path (a Python call per right-hand side), kept as the
+reference the compiled path is checked against.
 """
 
 from __future__ import annotations
