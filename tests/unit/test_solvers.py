@@ -181,3 +181,30 @@ def test_output_before_start_and_repeated_end():
         r = get_solver(name).solve(pr, [1.0, 1.5, 2.0], opts(name))
         assert r.status == "success"
         np.testing.assert_allclose(r.y[:, 0], np.exp(-(r.t - 1.0)), rtol=1e-4)
+
+
+def test_generated_loop_is_disk_cached_and_names_its_problem():
+    from evcosim.solvers._compiled import kernel_module, kernel_source
+
+    src = kernel_source("_kernel_rk4.py", linear, below_threshold)
+    assert src == kernel_source("_kernel_rk4.py", linear, below_threshold)  # stable hash
+    assert "from _odes import linear as _rhs" in src
+    assert "from _odes import below_threshold as _events" in src
+    assert "_rhs = None" not in src
+    mod = kernel_module("_kernel_rk4.py", linear, below_threshold)
+    # cache=True with a real file behind it (a loop taking the rhs as an argument
+    # would miss the cache in every new process)
+    assert type(mod.run._cache).__name__ != "NullCache"
+
+
+def test_module_level_rhs_required_for_compiled_solvers():
+    from numba import njit
+
+    @njit
+    def local_rhs(t, y, p, dy):
+        dy[0] = -y[0]
+
+    pr = OdeProblem(rhs=local_rhs, p=np.zeros(1), y0=np.ones(1))
+    with pytest.raises(ConfigError, match="module level"):
+        get_solver("trapezoid").solve(pr, [0.0, 1.0], SolverOptions())
+    assert get_solver("rk45").solve(pr, [0.0, 1.0], SolverOptions()).status == "success"
