@@ -208,3 +208,13 @@ def test_module_level_rhs_required_for_compiled_solvers():
     with pytest.raises(ConfigError, match="module level"):
         get_solver("trapezoid").solve(pr, [0.0, 1.0], SolverOptions())
     assert get_solver("rk45").solve(pr, [0.0, 1.0], SolverOptions()).status == "success"
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_repeated_output_times(name):
+    pr = OdeProblem(rhs=linear, p=np.array([-1.0]), y0=np.array([1.0]))
+    te = np.array([0.0, 0.0, 0.5, 0.5, 1.0])
+    r = get_solver(name).solve(pr, te, opts(name))
+    assert r.status == "success"
+    np.testing.assert_array_equal(r.t, te)
+    np.testing.assert_allclose(r.y[:, 0], np.exp(-te), rtol=1e-4)

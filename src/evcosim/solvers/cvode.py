@@ -143,12 +143,14 @@ class CvodeSolver:
             stats.wall_time_s = time.perf_counter() - wall0
             return finish(problem, t_eval, Y, m, "success", "", None, t0, problem.y0, np.nan,
                           self.name, stats)
-        tspan = np.concatenate([[t0], t_eval[n_pre:]])
-        if tspan.size == 2:  # a 2-point span would output every internal step
-            tspan = np.array([t0, 0.5 * (t0 + tspan[1]), tspan[1]])
-            keep = np.array([False, False, True])
+        # CVODE wants strictly increasing times: solve at the distinct ones
+        tu, inv = np.unique(t_eval[n_pre:], return_inverse=True)
+        if tu.size == 1:  # a 2-point span would output every internal step
+            tspan = np.array([t0, 0.5 * (t0 + tu[0]), tu[0]])
+            row_of = np.array([2])
         else:
-            keep = np.r_[False, np.ones(tspan.size - 1, bool)]
+            tspan = np.concatenate([[t0], tu])
+            row_of = np.arange(1, tspan.size)
         solver = CVODE(f, **kw)
         try:
             sol = solver.solve(tspan, problem.y0.copy())
@@ -168,9 +170,10 @@ class CvodeSolver:
         n_span = 0
         while n_span < ts.size and n_span < tspan.size and ts[n_span] == tspan[n_span]:
             n_span += 1
-        rows = [i for i in range(n_span) if keep[i]]
-        n_out = n_pre + len(rows)
-        Y[n_pre:n_out] = ys[rows]
+        reached = int(np.count_nonzero(row_of < n_span))  # distinct times reached
+        n_got = int(np.count_nonzero(inv < reached))  # inv is non-decreasing: a prefix
+        n_out = n_pre + n_got
+        Y[n_pre:n_out] = ys[row_of[inv[:n_got]]]
         status_event = ne and sol.t_events is not None and len(sol.t_events) > 0 and sol.success
         if status_event:
             te = float(sol.t_events[-1])
