@@ -21,9 +21,11 @@ Statistics: right-hand side evaluations are counted at the call (finite-
 difference Jacobian columns included), Jacobians and LU factorisations come from
 the step object. SciPy does not report rejected steps: for the explicit RK
 methods they are recovered exactly (every attempt costs ``n_stages``
-evaluations); for radau and bdf a step call whose step came out shorter than the
-step size planned before it counts as one rejection (a lower bound); lsoda
-reports none (0). Projection is applied after each accepted step for the RK
+evaluations); for bdf too (every evaluation of an attempt, Newton iterations and
+Jacobian columns, is at that attempt's new time, so each change of the time
+between calls within one step is one rejected attempt); for radau a step call
+whose step came out shorter than the step size planned before it counts as one
+rejection (a lower bound); lsoda reports none (0). Projection is applied after each accepted step for the RK
 methods, radau and bdf (state, and the stored derivative or difference array,
 replaced); lsoda keeps its own state and ignores it. Events are located by
 bisection on the method's dense output.
@@ -78,8 +80,12 @@ class ScipySolver:
         rhs, p, n = problem.rhs, problem.p, problem.n
         count = [0]
 
+        calls = [] if self.name == "bdf" else None  # call times within one step
+
         def fun(t, y):
             count[0] += 1
+            if calls is not None:
+                calls.append(t)
             dy = np.empty(n)
             rhs(t, y, p, dy)
             return dy
@@ -130,6 +136,8 @@ class ScipySolver:
             t_old = solver.t
             planned = getattr(solver, "h_abs", None)
             c0 = count[0]
+            if calls is not None:
+                calls.clear()
             with np.errstate(all="ignore"):
                 try:
                     msg = solver.step()
@@ -169,6 +177,9 @@ class ScipySolver:
             stats.n_steps += 1
             if self.explicit_rk:
                 stats.n_rejected += max(0, (count[0] - c0) // solver.n_stages - 1)
+            elif calls:
+                # BDF evaluates f only at t_new of each attempt (Newton and Jacobian alike)
+                stats.n_rejected += sum(1 for a, b in zip(calls, calls[1:]) if a != b)
             elif planned is not None and t1 < t_end and h_last < planned * (1 - 1e-12):
                 stats.n_rejected += 1
             sol = None
