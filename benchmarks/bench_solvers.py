@@ -115,6 +115,55 @@ print("import=%.3f " % (t1 - t0) + " ".join(out) + " (package fingerprint " + FI
 """
 
 
+ARG_MODULE = """
+import numpy as np
+from numba import njit
+
+
+@njit(cache=True)
+def rhs(t, y, p, dy):
+    dy[0] = -p[0] * y[0]
+
+
+@njit(cache=True)
+def loop(f, y0, p, h, n):
+    y = y0.copy()
+    dy = np.empty_like(y)
+    t = 0.0
+    for i in range(n):
+        f(t, y, p, dy)
+        y += h * dy
+        t += h
+    return y
+"""
+
+ARG_CHILD = r"""
+import sys, time
+sys.path.insert(0, {d!r})
+import numpy as np
+import argloop
+a = time.perf_counter()
+argloop.loop(argloop.rhs, np.ones(1), np.ones(1), 1e-3, 10)
+hits = sum(argloop.loop.stats.cache_hits.values())
+print("first call %.3f s, cache hits %d" % (time.perf_counter() - a, hits))
+"""
+
+
+def dispatcher_argument_check():
+    """The design that does not work: a cached loop receiving the rhs as argument."""
+    import tempfile
+    print("\ncontrol: cache=True loop taking the rhs dispatcher as an argument "
+          "(one-line Euler loop)")
+    with tempfile.TemporaryDirectory() as d:
+        with open(os.path.join(d, "argloop.py"), "w") as f:
+            f.write(ARG_MODULE)
+        env = dict(os.environ, NUMBA_CACHE_DIR=os.path.join(d, "cache"))
+        for k in (1, 2, 3):
+            out = subprocess.run([sys.executable, "-c", ARG_CHILD.format(d=d)], env=env,
+                                 capture_output=True, text=True)
+            print(f"  process {k}: {out.stdout.strip() or out.stderr.strip()[-300:]}")
+
+
 def cache_check():
     import tempfile
     print("\ncache check: first solve in a new process [s] (rk4, rosenbrock23, trapezoid; "
@@ -141,6 +190,7 @@ def main(argv=None):
     run_table(names, a.repeat)
     if not a.no_cache_check:
         cache_check()
+        dispatcher_argument_check()
 
 
 if __name__ == "__main__":
