@@ -61,7 +61,7 @@ def cmd_run(args) -> int:
     from .simulate import run_model, solver_options
 
     model = build_model(args.scenario, args.set)
-    options = solver_options(model.config)
+    options = solver_options(model.config, model.input_spacing)
     method = args.method or model.config["solver"]["method"]
     result = run_model(model, method=method, options=options)
     outdir = Path(args.out) if args.out else Path("out") / model.config["scenario"]["name"]

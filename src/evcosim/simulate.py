@@ -11,6 +11,8 @@ from __future__ import annotations
 
 import time
 
+import numpy as np
+
 
 from .results.record import Result, build_columns, summarise
 from .scenarios.build import Model, build_model
@@ -22,17 +24,20 @@ from .solvers.registry import get_solver
 AUDIT_WARNING = 1e-3   # relative energy-audit residual above which a run is flagged
 
 
-def solver_options(cfg: dict) -> SolverOptions:
+def solver_options(cfg: dict, input_spacing: float = float("inf")) -> SolverOptions:
+    """Options from the [solver] section; the largest step defaults to the spacing
+    of the driver's input table (see :func:`evcosim.scenarios.build.build_model`)."""
     s = cfg["solver"]
+    max_step = s["max_step_s"] or (input_spacing if np.isfinite(input_spacing) else None)
     return SolverOptions(rtol=s["rtol"], atol=s["atol"], h=s["h_s"] or None,
-                         max_step=s["max_step_s"] or None, first_step=s["first_step_s"] or None,
+                         max_step=max_step, first_step=s["first_step_s"] or None,
                          max_steps=s["max_steps"])
 
 
 def run_model(model: Model, *, method: str | None = None, options: SolverOptions | None = None) -> Result:
     """Integrate a built model and assemble its Result."""
     method = method or model.config["solver"]["method"]
-    options = options or solver_options(model.config)
+    options = options or solver_options(model.config, model.input_spacing)
     solver = get_solver(method)
     problem = model.assembly.problem()
     t0 = time.perf_counter()
@@ -72,7 +77,7 @@ def simulate(scenario: Scenario | str = "cycle", overrides: list[str] | None = N
     options (rtol, atol, h, max_step, first_step) override the scenario's [solver].
     """
     model = build_model(scenario, overrides)
-    options = solver_options(model.config)
+    options = solver_options(model.config, model.input_spacing)
     for k, v in solver_kwargs.items():
         if not hasattr(options, k):
             from .errors import ConfigError

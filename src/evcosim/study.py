@@ -57,8 +57,10 @@ def _compare(r, ref):
         err = max(err, float(np.max(np.abs(r[n][:m] - ref[n][:m])) / scale))
     osc = 0.0
     for n in ("powertrain.If", *SPEED_SIGNALS):
-        if n in ref.columns and _tv(ref[n][:m]) > 0:
-            osc = max(osc, _tv(r[n][:m]) / _tv(ref[n][:m]))
+        if n in ref.columns:
+            # the floor keeps round-off on a constant signal from reading as chatter
+            floor = 1e-3 * (np.max(np.abs(ref[n])) or 1.0)
+            osc = max(osc, (_tv(r[n][:m]) + floor) / (_tv(ref[n][:m]) + floor))
     return err, osc
 
 
@@ -67,14 +69,14 @@ def run_study(scenario: str, overrides=None, methods=None, rtols=DEFAULT_RTOLS, 
     """Rows of the study and the reference Result."""
     from .solvers.registry import SOLVERS
     model = build_model(scenario, overrides)
-    opts = solver_options(model.config)
+    opts = solver_options(model.config, model.input_spacing)
     opts.rtol, opts.atol = 1e-11, 1e-3
     ref = run_model(model, method="cvode-bdf", options=opts)
     rows = []
     for m in methods or list(SOLVERS):
         settings = [("h", h) for h in steps] if m == "rk4" else [("rtol", r) for r in rtols]
         for kind, val in settings:
-            o = solver_options(model.config)
+            o = solver_options(model.config, model.input_spacing)
             setattr(o, kind, val)
             times, r = [], None
             for k in range(repeats + 1):

@@ -59,6 +59,10 @@ class Subsystem:
         State names that are pure energy integrals.
     events_fn : numba dispatcher or None
         Stop events; ``event_names`` and ``event_messages`` describe them.
+    outputs_derivatives_fn : numba dispatcher or None
+        Optional ``(t, x, u, p, v, dx)`` computing both at once, for models whose
+        outputs and rates share costly algebra; tight coupling calls it when all
+        inputs are known at the time the outputs are needed.
     atol : ndarray, shape (n_x,)
         Absolute tolerance scale of each state, in its unit.
     meta : dict
@@ -77,6 +81,7 @@ class Subsystem:
     feedthrough: tuple[str, ...] = ()
     quadrature: tuple[str, ...] = ()
     events_fn: Callable | None = None
+    outputs_derivatives_fn: Callable | None = None
     event_names: tuple[str, ...] = ()
     event_messages: tuple[str, ...] = ()
     atol: np.ndarray | None = None

@@ -87,7 +87,7 @@ def test_bad_cycle_file_names_file_and_line(tmp_path, capsys, content, line):
 
 
 def test_solver_failure_keeps_partial_results(tmp_path, capsys):
-    code, out, err = _run(["run", "full-throttle", "--method", "rosenbrock23", "--set", "solver.max_steps=60",
+    code, out, err = _run(["run", "full-throttle", "--method", "rosenbrock23", "--set", "solver.max_steps=20",
                            "--out", str(tmp_path / "r"), "--quiet"], capsys)
     assert code == 1
     assert "failed at t =" in err and "partial results" in err

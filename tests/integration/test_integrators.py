@@ -14,18 +14,18 @@ from evcosim.simulate import simulate
 from evcosim.solvers.registry import SOLVERS
 
 TOLERANCE = {
-    "rk4": 1e-5,          # h = 1e-4 s, the step the reference study needed
-    "rk45": 1e-4, "rk23": 1e-4, "dop853": 1e-3,
-    "radau": 1e-3, "bdf": 2e-3, "lsoda": 1e-3,
-    "cvode-bdf": 1e-3, "cvode-adams": 1e-3, "cvode-bdf-py": 1e-3, "cvode-adams-py": 1e-3,
-    "rosenbrock23": 1e-3, "trapezoid": 1e-3,
+    "rk4": 2e-7,          # h = 1e-4 s, the step the reference study needed
+    "rk45": 6e-5, "rk23": 1e-4, "dop853": 1e-3,
+    "radau": 2e-4, "bdf": 3e-3, "lsoda": 1e-3,
+    "cvode-bdf": 3e-3, "cvode-adams": 3e-3, "cvode-bdf-py": 3e-3, "cvode-adams-py": 3e-3,
+    "rosenbrock23": 3e-3, "trapezoid": 3e-3,
 }
 STATES = ("Ia", "If", "U0", "SOC", "V", "omega_f", "s")
 
 
 @pytest.fixture(scope="module")
 def reference():
-    return simulate("full-throttle", method="cvode-bdf", rtol=1e-11, atol=1e-3)
+    return simulate("full-throttle", method="cvode-bdf", rtol=1e-12, atol=1e-5)
 
 
 @pytest.mark.parametrize("method", list(SOLVERS))

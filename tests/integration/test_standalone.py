@@ -13,7 +13,7 @@ from evcosim.simulate import simulate
 @pytest.fixture(scope="module")
 def tight():
     # a fine output grid: the recorded inputs are interpolated linearly between samples
-    return simulate("pedal-cycle", ["scenario.output_step_s=0.002"], rtol=1e-9)
+    return simulate("pedal-cycle", ["scenario.output_step_s=0.002"], rtol=1e-9, atol=0.01)
 
 
 @pytest.mark.parametrize("role, states", [("powertrain", ("Ia", "If", "U0", "SOC")),
@@ -23,7 +23,7 @@ def test_subsystem_alone_reproduces_the_tight_run(tight, role, states):
     sub = asm.by_name[role]
     u = np.column_stack([tight[asm_src(asm, role, i)] for i in sub.inputs])
     alone = standalone(sub, tight.t, u)
-    sol = get_solver("cvode-bdf").solve(alone.problem(), tight.t, SolverOptions(rtol=1e-9))
+    sol = get_solver("cvode-bdf").solve(alone.problem(), tight.t, SolverOptions(rtol=1e-9, atol=0.01))
     assert sol.status == "success"
     for s in states:
         j = alone.state_names.index(f"{role}.{s}")

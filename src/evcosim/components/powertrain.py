@@ -109,9 +109,8 @@ def operating_point(x, u, p):
 
 
 @njit(cache=True, inline="always")
-def derivatives(t, x, u, p, dx):
-    (Ia, If, U0, SOC, wm, Ui, Tm, T_axle, Tbf, Tbr, U, I, alpha, beta, Ploss, Uoc,
-     disc) = operating_point(x, u, p)
+def _rates(op, u, p, dx):
+    (Ia, If, U0, SOC, wm, Ui, Tm, T_axle, Tbf, Tbr, U, I, alpha, beta, Ploss, Uoc, disc) = op
     dx[0] = armature_rate(alpha * U, Ia, Ui, p[RA], p[LA])
     dx[1] = field_rate(beta * U, If, p[RF], p[LF])
     dx[2] = rc_rate(I, U0, p[R1], p[CAP])
@@ -130,9 +129,8 @@ def derivatives(t, x, u, p, dx):
 
 
 @njit(cache=True, inline="always")
-def outputs(t, x, u, p, v):
-    (Ia, If, U0, SOC, wm, Ui, Tm, T_axle, Tbf, Tbr, U, I, alpha, beta, Ploss, Uoc,
-     disc) = operating_point(x, u, p)
+def _signals(op, p, v):
+    (Ia, If, U0, SOC, wm, Ui, Tm, T_axle, Tbf, Tbr, U, I, alpha, beta, Ploss, Uoc, disc) = op
     v[0] = T_axle
     v[1] = Tbf
     v[2] = Tbr
@@ -154,6 +152,24 @@ def outputs(t, x, u, p, v):
     v[18] = disc
     v[19] = 0.5 * p[CAP] * U0 * U0
     v[20] = 0.5 * (p[LA] * Ia * Ia + p[LF] * If * If)
+
+
+@njit(cache=True, inline="always")
+def derivatives(t, x, u, p, dx):
+    _rates(operating_point(x, u, p), u, p, dx)
+
+
+@njit(cache=True, inline="always")
+def outputs(t, x, u, p, v):
+    _signals(operating_point(x, u, p), p, v)
+
+
+@njit(cache=True, inline="always")
+def outputs_derivatives(t, x, u, p, v, dx):
+    """Both at once, one operating point (tight coupling uses it where it can)."""
+    op = operating_point(x, u, p)
+    _signals(op, p, v)
+    _rates(op, u, p, dx)
 
 
 @njit(cache=True, inline="always")
@@ -186,12 +202,13 @@ def build(cfg: dict, *, wheel_radius: float, name: str = "powertrain") -> Subsys
     p = np.concatenate([scal, bp["ocv_soc"], bp["ocv_V"]])
     x0 = np.zeros(len(STATES))
     x0[:4] = m["Ia0_A"], m["If0_A"], b["U0_0_V"], b["soc0"]
-    # tolerance scales: 0.01 A, 1 mA field, 1 mV, 1e-9 SOC, 1 J
-    atol = np.array([1e-2, 1e-4, 1e-3, 1e-9] + [1e-1] * 10)
+    # absolute tolerance scales: 0.1 A, 1 mA field, 10 mV, 1e-8 SOC, 1 J
+    atol = np.array([1e-1, 1e-3, 1e-2, 1e-8] + [1.0] * 10)
     stop = b["on_soc_limit"] == "stop"
     return Subsystem(
         name=name, states=STATES, inputs=INPUTS, outputs=OUTPUTS, units=UNITS, params=p, x0=x0,
-        derivatives=derivatives, outputs_fn=outputs, feedthrough=INPUTS,
+        derivatives=derivatives, outputs_fn=outputs, outputs_derivatives_fn=outputs_derivatives,
+        feedthrough=INPUTS,
         quadrature=tuple(s for s in STATES if s.startswith("E_")),
         events_fn=events, event_names=("soc_min", "soc_max", "power_limit"),
         event_messages=(

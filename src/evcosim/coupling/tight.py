@@ -5,7 +5,9 @@ system has y = [x_1; ...; x_k] and p = [p_1; ...; p_k]. One evaluation:
 
 1. outputs v_j = g_j(t, x_j, u_j) in an order where every feedthrough input is
    computed before it is used (topological order of the feedthrough graph; a cycle
-   is an algebraic loop and is refused);
+   is an algebraic loop and is refused); a subsystem whose inputs are all known by
+   then and that offers a combined outputs-and-derivatives function is evaluated
+   once;
 2. inputs u_j gathered from the outputs they are connected to;
 3. derivatives dx_j = f_j(t, x_j, u_j).
 
@@ -158,6 +160,9 @@ class Assembly:
                 L.append(f"from {_module_of(fn)} import {_name_of(fn)} as {alias}")
             if s.name in self.e_slices:
                 L.append(f"from {_module_of(s.events_fn)} import {_name_of(s.events_fn)} as _e{k}")
+            if s.outputs_derivatives_fn is not None:
+                fn = s.outputs_derivatives_fn
+                L.append(f"from {_module_of(fn)} import {_name_of(fn)} as _b{k}")
         idx = {s.name: k for k, s in enumerate(self.subsystems)}
 
         def gather(s, only=None):
@@ -178,13 +183,21 @@ class Assembly:
                 va, vb = self.v_scratch[s.name]
                 B.append(f"    u{k} = p[{ua}:{ub}]")
                 B.append(f"    v{k} = p[{va}:{vb}]")
+            done, combined = set(), set()
             for name in self._order:
                 s = self.by_name[name]
                 k = idx[name]
                 a, b = self.x_slices[name]
                 pa, pb = self.p_slices[name]
-                B += gather(s, only=set(s.feedthrough))
-                B.append(f"    _o{k}(t, y[{a}:{b}], u{k}, p[{pa}:{pb}], v{k})")
+                ready = all(self.source_of[(name, i)][0] in done for i in s.inputs)
+                if with_derivs and ready and s.outputs_derivatives_fn is not None:
+                    B += gather(s)
+                    B.append(f"    _b{k}(t, y[{a}:{b}], u{k}, p[{pa}:{pb}], v{k}, dy[{a}:{b}])")
+                    combined.add(name)
+                else:
+                    B += gather(s, only=set(s.feedthrough))
+                    B.append(f"    _o{k}(t, y[{a}:{b}], u{k}, p[{pa}:{pb}], v{k})")
+                done.add(name)
             if out_name:
                 for s in self.subsystems:
                     k = idx[s.name]
@@ -193,8 +206,11 @@ class Assembly:
                         B.append(f"    {out_name}[{a}:{b}] = v{k}[:{s.n_v}]")
             if with_derivs:
                 for s in self.subsystems:
-                    B += gather(s)
+                    if s.name not in combined:
+                        B += gather(s)
                 for s in self.subsystems:
+                    if s.name in combined:
+                        continue
                     k = idx[s.name]
                     a, b = self.x_slices[s.name]
                     pa, pb = self.p_slices[s.name]
@@ -217,6 +233,11 @@ class Assembly:
               "def outputs_series(ts, ys, p, out):",
               "    for i in range(ts.size):",
               "        outputs(ts[i], ys[i], p, out[i])",
+              "",
+              "@njit(cache=True)",
+              "def rhs_series(ts, ys, p, out):",
+              "    for i in range(ts.size):",
+              "        rhs(ts[i], ys[i], p, out[i])",
               ""]
         return "\n".join(L)
 
@@ -252,6 +273,13 @@ class Assembly:
                           event_names=tuple(self.event_names),
                           event_messages=tuple(self.event_messages),
                           atol=self.atol, state_names=self.state_names, project=project)
+
+    def rhs_series(self, t: np.ndarray, y: np.ndarray, p=None) -> np.ndarray:
+        """dy/dt at each row of (t, y): shape (m, n_x)."""
+        out = np.zeros((t.size, self.n_x))
+        self.module().rhs_series(np.ascontiguousarray(t, float), np.ascontiguousarray(y, float),
+                                 self.params if p is None else p, out)
+        return out
 
     def output_series(self, t: np.ndarray, y: np.ndarray, p=None) -> np.ndarray:
         """Stacked outputs at each row of (t, y): shape (m, n_v)."""

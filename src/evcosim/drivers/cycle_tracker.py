@@ -112,20 +112,32 @@ def _control(t, x, u, p):
 
 
 @njit(cache=True, inline="always")
-def derivatives(t, x, u, p, dx):
-    gas, brake, v_ref, e, a_dem, a_sat = _control(t, x, u, p)
+def _write(c, p, v, dx):
+    gas, brake, v_raw, e, a_dem, a_sat = c
     aw = 0.0
     if p[KI] > 0.0:
         aw = (a_sat - a_dem) / (p[KI] * p[TAW])
     dx[0] = e + aw
+    v[0] = gas
+    v[1] = brake
+    v[2] = v_raw
+
+
+@njit(cache=True, inline="always")
+def outputs_derivatives(t, x, u, p, v, dx):
+    _write(_control(t, x, u, p), p, v, dx)
+
+
+@njit(cache=True, inline="always")
+def derivatives(t, x, u, p, dx):
+    v = np.empty(3)
+    _write(_control(t, x, u, p), p, v, dx)
 
 
 @njit(cache=True, inline="always")
 def outputs(t, x, u, p, v):
-    gas, brake, v_ref, e, a_dem, a_sat = _control(t, x, u, p)
-    v[0] = gas
-    v[1] = brake
-    v[2] = v_ref
+    dx = np.empty(1)
+    _write(_control(t, x, u, p), p, v, dx)
 
 
 def build(d: dict, cycle_t, cycle_v, *, m_eq: float, vehicle: dict, name: str = "driver") -> Subsystem:
@@ -144,5 +156,6 @@ def build(d: dict, cycle_t, cycle_v, *, m_eq: float, vehicle: dict, name: str = 
     v = np.asarray(cycle_v, float)
     p = np.concatenate([s, [t.size], t, v, pchip_slopes(t, v)])
     return Subsystem(name=name, states=STATES, inputs=INPUTS, outputs=OUTPUTS, units=UNITS, params=p,
-                     x0=np.zeros(1), derivatives=derivatives, outputs_fn=outputs, feedthrough=INPUTS,
-                     atol=np.array([1e-4]), meta=dict(event_actions={}))
+                     x0=np.zeros(1), derivatives=derivatives, outputs_fn=outputs,
+                     outputs_derivatives_fn=outputs_derivatives, feedthrough=INPUTS,
+                     atol=np.array([1e-3]), meta=dict(event_actions={}))

@@ -90,17 +90,10 @@ def build_columns(model, sol: SolveResult):
         cols[n] = v[:, j]
         units[n] = asm.units.get(n, "")
     veh = model.roles["vehicle"]
-    if y.shape[0]:
-        p = asm.params
-        dy = np.empty(asm.n_x)
-        jv = asm.state_names.index(f"{veh}.V") if f"{veh}.V" in asm.state_names else None
-        if jv is not None:
-            acc = np.empty(y.shape[0])
-            for i in range(y.shape[0]):
-                asm.module().rhs(sol.t[i], y[i], p, dy)
-                acc[i] = dy[jv]
-            cols[f"{veh}.a_x"] = acc
-            units[f"{veh}.a_x"] = "m/s^2"
+    if y.shape[0] and f"{veh}.V" in asm.state_names:
+        dy = asm.rhs_series(sol.t, y)
+        cols[f"{veh}.a_x"] = dy[:, asm.state_names.index(f"{veh}.V")]
+        units[f"{veh}.a_x"] = "m/s^2"
     return cols, units, v
 
 

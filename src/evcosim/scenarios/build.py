@@ -33,6 +33,7 @@ class Model:
     event_actions: dict              # "sub.event" -> "stop" | "error"
     cycle: Cycle | None = None
     roles: dict = field(default_factory=dict)   # role -> subsystem name ("vehicle", "driver", ...)
+    input_spacing: float = float("inf")          # shortest interval of the driver's time table [s]
 
 
 def _vehicle_longitudinal(cfg, pt_meta):
@@ -137,9 +138,15 @@ def build_model(sc: Scenario | str, overrides: list[str] | None = None) -> Model
     n = int(round(t_end / top["output_step_s"]))
     t_eval = np.linspace(0.0, t_end, n + 1) if abs(n * top["output_step_s"] - t_end) < 1e-9 * t_end \
         else np.append(np.arange(0.0, t_end, top["output_step_s"]), t_end)
+    # an adaptive step must not stride over a pedal change or a cycle's short hill
+    # while everything is at rest (it would see zero rates at both ends): the
+    # default largest step is the shortest interval of the driver's time table
+    table_t = cyc.t if cyc is not None else dsub.params[2:2 + int(dsub.params[0])]
+    spacing = float(np.min(np.diff(table_t))) if len(table_t) > 1 else float("inf")
     actions = {}
     for s in asm.subsystems:
         for ev, act in s.meta.get("event_actions", {}).items():
             actions[f"{s.name}.{ev}"] = act
     return Model(scenario=sc, config=cfg, assembly=asm, t_end=t_end, t_eval=t_eval, event_actions=actions,
-                 cycle=cyc, roles=dict(vehicle=vsub.name, powertrain=pt.name, driver=dsub.name))
+                 cycle=cyc, roles=dict(vehicle=vsub.name, powertrain=pt.name, driver=dsub.name),
+                 input_spacing=spacing)

@@ -39,7 +39,7 @@ SOLVER = Schema("solver", [
     Param("rtol", 1e-6, "-", "relative tolerance", lo=1e-14, hi=0.1),
     Param("atol", 1.0, "-", "multiplier of the per-state absolute tolerance scales", lo=0.0, lo_open=True),
     Param("h_s", 0.0, "s", "fixed step of fixed-step methods (0: method default)", lo=0.0),
-    Param("max_step_s", 0.0, "s", "largest step (0: unbounded)", lo=0.0),
+    Param("max_step_s", 0.0, "s", "largest step (0: the shortest interval of the driver's time table)", lo=0.0),
     Param("first_step_s", 0.0, "s", "first step (0: method's choice)", lo=0.0),
     Param("max_steps", 10_000_000, "-", "most steps before the run is declared failed", kind="int", lo=1),
 ], doc="integrator settings")

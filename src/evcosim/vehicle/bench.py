@@ -103,5 +103,5 @@ def build(b: dict, *, motor_inertia: float, ratio: float, efficiency: float, nam
                                                     max(motor_inertia, 1e-6), b["v_eps_mps"])
     return Subsystem(name=name, states=STATES, inputs=INPUTS, outputs=OUTPUTS, units=UNITS, params=p,
                      x0=np.zeros(4), derivatives=derivatives, outputs_fn=outputs,
-                     quadrature=("E_load", "E_drive"), atol=np.array([1e-3, 1e-3, 1e-1, 1e-1]),
+                     quadrature=("E_load", "E_drive"), atol=np.array([1e-3, 1e-3, 1.0, 1.0]),
                      meta=dict(energy=ENERGY, event_actions={}))

@@ -165,7 +165,8 @@ def build(v: dict, *, driveline_inertia: float, name: str = "vehicle") -> Subsys
     x0 = np.zeros(len(STATES))
     x0[1] = v["v0_mps"]
     x0[2] = v["v0_mps"] / r
-    atol = np.array([1e-3, 1e-5, 1e-5] + [1e-1] * 5)
+    # absolute tolerance scales: 1 cm, 0.1 mm/s, 1e-4 rad/s, 1 J
+    atol = np.array([1e-2, 1e-4, 1e-4] + [1.0] * 5)
     return Subsystem(name=name, states=STATES, inputs=INPUTS, outputs=OUTPUTS, units=UNITS,
                      params=p, x0=x0, derivatives=derivatives, outputs_fn=outputs,
                      quadrature=tuple(s for s in STATES if s.startswith("E_")), atol=atol,
