@@ -33,3 +33,16 @@ def smooth(t, y, p, dy):
     """A smooth nonlinear problem: a forced Van der Pol-like oscillator, damping p[0]."""
     dy[0] = y[1]
     dy[1] = -y[0] - 0.5 * (y[0] * y[0] - 1.0) * y[1] * p[0] + 0.1 * np.cos(t)
+
+
+@njit(cache=True)
+def linear_until(t, y, p, dy):
+    """dy/dt = A y with A = p[:n*n] row by row up to t = p[n*n], NaN afterwards
+    (one right-hand side for all unit tests: fewer loops to compile)."""
+    n = y.size
+    bad = t > p[n * n]
+    for i in range(n):
+        s = 0.0
+        for j in range(n):
+            s += p[i * n + j] * y[j]
+        dy[i] = np.nan if bad else s

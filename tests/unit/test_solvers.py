@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(__file__)))
-from _odes import below_threshold, linear, nan_after  # noqa: E402
+from _odes import below_threshold, linear_until  # noqa: E402
 
 from evcosim.errors import ConfigError  # noqa: E402
 from evcosim.solvers import solve  # noqa: E402
@@ -29,6 +29,11 @@ TOL_FACTOR = {
 RK4_TOL = 1e-9
 STIFF = [name for name, cls in SOLVERS.items() if cls.stiff]
 NAMES = list(SOLVERS)
+
+
+def lin(A, *extra, t_nan=np.inf):
+    """Parameters of linear_until: the matrix row by row, the NaN time, extras."""
+    return np.concatenate([np.ravel(A), [t_nan], extra]).astype(float)
 
 
 def opts(name, **kw):
@@ -56,7 +61,7 @@ def check_stats(r, n_states):
 @pytest.mark.parametrize("name", NAMES)
 def test_exponential_decay(name):
     k = 1.3
-    pr = OdeProblem(rhs=linear, p=np.array([-k]), y0=np.array([2.0]))
+    pr = OdeProblem(rhs=linear_until, p=lin([-k]), y0=np.array([2.0]))
     te = np.linspace(0.0, 3.0, 31)
     r = get_solver(name).solve(pr, te, opts(name))
     assert r.status == "success" and r.success and r.message == "" and r.event is None
@@ -71,7 +76,7 @@ def test_exponential_decay(name):
 @pytest.mark.parametrize("name", NAMES)
 def test_linear_oscillator(name):
     w = 2.0  # y'' = -w^2 y as a 2x2 system
-    pr = OdeProblem(rhs=linear, p=np.array([0.0, 1.0, -w * w, 0.0]), y0=np.array([1.0, 0.0]))
+    pr = OdeProblem(rhs=linear_until, p=lin([0.0, 1.0, -w * w, 0.0]), y0=np.array([1.0, 0.0]))
     te = np.linspace(0.0, 5.0, 101)
     r = get_solver(name).solve(pr, te, opts(name))
     assert r.status == "success"
@@ -85,7 +90,7 @@ def test_linear_oscillator(name):
 def test_stiff_linear(name):
     # eigenvalues -1 (vector [1, 1]) and -1e4 (vector [1, -1]); y0 = [2, 0]
     a, b = -0.5 * (1.0 + 1e4), 0.5 * (1e4 - 1.0)
-    pr = OdeProblem(rhs=linear, p=np.array([a, b, b, a]), y0=np.array([2.0, 0.0]))
+    pr = OdeProblem(rhs=linear_until, p=lin([a, b, b, a]), y0=np.array([2.0, 0.0]))
     te = np.linspace(0.0, 2.0, 41)
     r = get_solver(name).solve(pr, te, opts(name))
     assert r.status == "success"
@@ -101,7 +106,7 @@ def test_stiff_linear(name):
 @pytest.mark.parametrize("name", NAMES)
 def test_stop_event(name):
     k, level = 1.0, 0.3
-    pr = OdeProblem(rhs=linear, p=np.array([-k, level]), y0=np.array([1.0]),
+    pr = OdeProblem(rhs=linear_until, p=lin([-k], level), y0=np.array([1.0]),
                     events=below_threshold, event_names=("low",),
                     event_messages=("y fell below its threshold",))
     te = np.linspace(0.0, 3.0, 16)
@@ -121,7 +126,7 @@ def test_stop_event(name):
 
 @pytest.mark.parametrize("name", NAMES)
 def test_failure_is_reported(name):
-    pr = OdeProblem(rhs=nan_after, p=np.array([0.5]), y0=np.array([1.0]))
+    pr = OdeProblem(rhs=linear_until, p=lin([-1.0], t_nan=0.5), y0=np.array([1.0]))
     te = np.linspace(0.0, 2.0, 21)
     r = get_solver(name).solve(pr, te, opts(name, h=0.01) if name == "rk4" else opts(name))
     assert r.status == "failed" and not r.success
@@ -144,7 +149,7 @@ def test_projection_called_after_each_step(name):
         calls.append(t)
         return y / np.hypot(y[0], y[1] / 2.0)  # back onto the energy ellipse
 
-    pr = OdeProblem(rhs=linear, p=np.array([0.0, 1.0, -4.0, 0.0]), y0=np.array([1.0, 0.0]),
+    pr = OdeProblem(rhs=linear_until, p=lin([0.0, 1.0, -4.0, 0.0]), y0=np.array([1.0, 0.0]),
                     project=project)
     r = get_solver(name).solve(pr, np.linspace(0.0, 1.0, 11), opts(name, h=0.01))
     assert r.status == "success"
@@ -161,13 +166,13 @@ def test_unknown_solver_names_the_allowed_ones():
 
 
 def test_rk4_requires_h():
-    pr = OdeProblem(rhs=linear, p=np.array([-1.0]), y0=np.array([1.0]))
+    pr = OdeProblem(rhs=linear_until, p=lin([-1.0]), y0=np.array([1.0]))
     with pytest.raises(ConfigError, match="h"):
         get_solver("rk4").solve(pr, np.linspace(0, 1, 3), SolverOptions())
 
 
 def test_solve_convenience():
-    pr = OdeProblem(rhs=linear, p=np.array([-1.0]), y0=np.array([1.0]))
+    pr = OdeProblem(rhs=linear_until, p=lin([-1.0]), y0=np.array([1.0]))
     r = solve(pr, [0.0, 0.5, 1.0], method="rk45", rtol=1e-8, atol=1e-10)
     assert r.status == "success" and r.solver == "rk45"
     np.testing.assert_allclose(r.y[:, 0], np.exp(-r.t), rtol=1e-6)
@@ -176,7 +181,7 @@ def test_solve_convenience():
 
 
 def test_output_before_start_and_repeated_end():
-    pr = OdeProblem(rhs=linear, p=np.array([-1.0]), y0=np.array([1.0]), t0=1.0)
+    pr = OdeProblem(rhs=linear_until, p=lin([-1.0]), y0=np.array([1.0]), t0=1.0)
     for name in ("rk4", "trapezoid", "rk45", "cvode-bdf-py"):
         r = get_solver(name).solve(pr, [1.0, 1.5, 2.0], opts(name))
         assert r.status == "success"
@@ -186,12 +191,12 @@ def test_output_before_start_and_repeated_end():
 def test_generated_loop_is_disk_cached_and_names_its_problem():
     from evcosim.solvers._compiled import kernel_module, kernel_source
 
-    src = kernel_source("_kernel_rk4.py", linear, below_threshold)
-    assert src == kernel_source("_kernel_rk4.py", linear, below_threshold)  # stable hash
-    assert "from _odes import linear as _rhs" in src
+    src = kernel_source("_kernel_rk4.py", linear_until, below_threshold)
+    assert src == kernel_source("_kernel_rk4.py", linear_until, below_threshold)  # stable hash
+    assert "from _odes import linear_until as _rhs" in src
     assert "from _odes import below_threshold as _events" in src
     assert "_rhs = None" not in src
-    mod = kernel_module("_kernel_rk4.py", linear, below_threshold)
+    mod = kernel_module("_kernel_rk4.py", linear_until, below_threshold)
     # cache=True with a real file behind it (a loop taking the rhs as an argument
     # would miss the cache in every new process)
     assert type(mod.run._cache).__name__ != "NullCache"
@@ -212,7 +217,7 @@ def test_module_level_rhs_required_for_compiled_solvers():
 
 @pytest.mark.parametrize("name", NAMES)
 def test_repeated_output_times(name):
-    pr = OdeProblem(rhs=linear, p=np.array([-1.0]), y0=np.array([1.0]))
+    pr = OdeProblem(rhs=linear_until, p=lin([-1.0]), y0=np.array([1.0]))
     te = np.array([0.0, 0.0, 0.5, 0.5, 1.0])
     r = get_solver(name).solve(pr, te, opts(name))
     assert r.status == "success"
