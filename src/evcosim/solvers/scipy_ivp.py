@@ -23,9 +23,9 @@ the step object. SciPy does not report rejected steps: for the explicit RK
 methods they are recovered exactly (every attempt costs ``n_stages``
 evaluations); for bdf too (every evaluation of an attempt, Newton iterations and
 Jacobian columns, is at that attempt's new time, so each change of the time
-between calls within one step is one rejected attempt); for radau a step call
-whose step came out shorter than the step size planned before it counts as one
-rejection (a lower bound); lsoda reports none (0). Projection is applied after each accepted step for the RK
+between calls within one step is one rejected attempt) and for radau (each
+attempt's Newton sweeps evaluate f at its own collocation times t + c_i h); lsoda
+reports none (0). Projection is applied after each accepted step for the RK
 methods, radau and bdf (state, and the stored derivative or difference array,
 replaced); lsoda keeps its own state and ignores it. Events are located by
 bisection on the method's dense output.
@@ -37,6 +37,11 @@ import time
 
 import numpy as np
 from scipy.integrate import BDF, DOP853, LSODA, RK23, RK45, Radau
+
+try:
+    from scipy.integrate._ivp.radau import C as RADAU_C  # collocation nodes
+except ImportError:  # pragma: no cover - the nodes are fixed by the method
+    RADAU_C = np.array([(4 - 6 ** 0.5) / 10, (4 + 6 ** 0.5) / 10, 1.0])
 
 from ._compiled import check_t_eval, finish
 from .base import OdeProblem, SolveResult, SolverOptions, SolverStats
@@ -66,6 +71,23 @@ def locate_event(sol, ev, t0, t1, g0, g1):
     return best_k, best_t
 
 
+def radau_rejections(calls, t):
+    """Rejected attempts of one Radau step from the times of its f evaluations.
+
+    Every Newton sweep of an attempt with step h evaluates f at t + c_1 h, t + c_2 h,
+    t + c_3 h in turn (other evaluations are at t or at the accepted t_new); the
+    number of distinct h found in such pairs, less one, is the number of rejections
+    (a Newton failure halves h, an error-test failure shrinks it)."""
+    hs = []
+    for a, b in zip(calls, calls[1:]):
+        h = (a - t) / RADAU_C[0]
+        if h <= 0 or abs((b - t) - RADAU_C[1] * h) > 1e-9 * h:
+            continue
+        if not hs or abs(h - hs[-1]) > 1e-9 * h:
+            hs.append(h)
+    return max(0, len(hs) - 1)
+
+
 class ScipySolver:
     name = ""
     stiff = False
@@ -80,7 +102,7 @@ class ScipySolver:
         rhs, p, n = problem.rhs, problem.p, problem.n
         count = [0]
 
-        calls = [] if self.name == "bdf" else None  # call times within one step
+        calls = [] if self.name in ("bdf", "radau") else None  # call times in one step
 
         def fun(t, y):
             count[0] += 1
@@ -177,11 +199,11 @@ class ScipySolver:
             stats.n_steps += 1
             if self.explicit_rk:
                 stats.n_rejected += max(0, (count[0] - c0) // solver.n_stages - 1)
-            elif calls:
+            elif self.name == "bdf":
                 # BDF evaluates f only at t_new of each attempt (Newton and Jacobian alike)
                 stats.n_rejected += sum(1 for a, b in zip(calls, calls[1:]) if a != b)
-            elif planned is not None and t1 < t_end and h_last < planned * (1 - 1e-12):
-                stats.n_rejected += 1
+            elif self.name == "radau":
+                stats.n_rejected += radau_rejections(calls, t_old)
             sol = None
             if ev is not None:
                 g1 = ev(t1, solver.y)
