@@ -24,8 +24,10 @@ methods they are recovered exactly (every attempt costs ``n_stages``
 evaluations); for bdf too (every evaluation of an attempt, Newton iterations and
 Jacobian columns, is at that attempt's new time, so each change of the time
 between calls within one step is one rejected attempt) and for radau (each
-attempt's Newton sweeps evaluate f at its own collocation times t + c_i h); lsoda
-reports none (0). Projection is applied after each accepted step for the RK
+attempt's Newton sweeps evaluate f at its own collocation times t + c_i h). For
+lsoda the bdf rule is applied (its corrector and Jacobian evaluations are at the
+attempted time too); that is inferred from ODEPACK's structure, as LSODA keeps
+its failure counters to itself. Projection is applied after each accepted step for the RK
 methods, radau and bdf (state, and the stored derivative or difference array,
 replaced); lsoda keeps its own state and ignores it. Events are located by
 bisection on the method's dense output.
@@ -102,7 +104,7 @@ class ScipySolver:
         rhs, p, n = problem.rhs, problem.p, problem.n
         count = [0]
 
-        calls = [] if self.name in ("bdf", "radau") else None  # call times in one step
+        calls = [] if self.name in ("bdf", "radau", "lsoda") else None  # times in one step
 
         def fun(t, y):
             count[0] += 1
@@ -199,9 +201,11 @@ class ScipySolver:
             stats.n_steps += 1
             if self.explicit_rk:
                 stats.n_rejected += max(0, (count[0] - c0) // solver.n_stages - 1)
-            elif self.name == "bdf":
-                # BDF evaluates f only at t_new of each attempt (Newton and Jacobian alike)
-                stats.n_rejected += sum(1 for a, b in zip(calls, calls[1:]) if a != b)
+            elif self.name in ("bdf", "lsoda"):
+                # evaluations of an attempt (corrector and Jacobian alike) are at its t_new;
+                # lsoda's first call also evaluates f at the start time
+                tt = [c for c in calls if c != t_old]
+                stats.n_rejected += sum(1 for a, b in zip(tt, tt[1:]) if a != b)
             elif self.name == "radau":
                 stats.n_rejected += radau_rejections(calls, t_old)
             sol = None
