@@ -47,18 +47,18 @@ from .compile import (BODY_W, H_ALPHA, H_BODY, H_GX, H_GY, H_GZ, H_JF, H_JS, H_N
                       H_W_Mi, H_W_Mz, H_W_PS, H_W_Qb, H_W_Qi, H_W_Qz, H_W_R, H_W_Rz, H_W_Sc,
                       H_W_T9, H_W_W, H_W_Z, H_W_ext, H_W_phi, H_W_piv, H_W_r, H_W_t1, H_W_t2,
                       H_W_zd, H_W_zdd, H_WR, H_WSIZE, JF_W, JS_W, NODEI_W, NODEM_W, OUT_PER_BODY,
-                      SPR_W, WR_W)
+                      PRISMATIC, SPR_W, WR_W)
 from .kinematics import (constraint_residual, factor_dependent, forward_positions,
                          forward_velocities, kinematics, lu_solve, point_global, point_velocity,
                          velocity_transform)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _o(p, h):
     return int(p[h])
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def interp_ext(tab, n, x):
     """Piecewise linear y(x) through tab = [x_0..x_{n-1}, y_0..y_{n-1}], end slopes beyond."""
     if x <= tab[0]:
@@ -74,7 +74,7 @@ def interp_ext(tab, n, x):
     return y0 + (y1 - y0) * (x - x0) / (x1 - x0)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _add_force(Qb, node, P, f0, f1, f2):
     if node < 0:
         return
@@ -87,7 +87,7 @@ def _add_force(Qb, node, P, f0, f1, f2):
     Qb[q + 5] += P[0] * f1 - P[1] * f0
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def spring_state(p, ws, i, Pa, Pb, Va, Vb):
     """Length L [m], rate dL/dt [m/s] and tension T [N] of spring i (points into Pa..Vb)."""
     S = p[_o(p, H_SPR) + SPR_W * i:]
@@ -246,6 +246,10 @@ def tree_equations(p, t, z, u, ws):
         mo, q = 36 * k, 6 * k
         for i in range(36):
             MS[mo + i] = Mb[mo + i]
+        if NI[k * NODEI_W + 3] < 0:   # massless intermediate frame: M̄ = 0
+            for i in range(6):
+                PS[q + i] = Qb[q + i]
+            continue
         for i in range(6):
             s = Qb[q + i]
             for j in range(6):
@@ -266,9 +270,10 @@ def tree_equations(p, t, z, u, ws):
         if cl < 0:
             continue
         mo, bl = 36 * l, 6 * l
+        nb = 3 if int(NI[l * NODEI_W + 1]) == PRISMATIC else 6   # B = [u; 0] for prismatic
         for i in range(6):
             s = 0.0
-            for j in range(6):
+            for j in range(nb):
                 s += MS[mo + 6 * i + j] * B[bl + j]
             F[i] = s
         s = 0.0
@@ -317,14 +322,12 @@ def reduce_and_solve(p, ws):
     tq = ws[_o(p, H_W_t1):]
     for i in range(nz * ni):
         W[i] = 0.0
-    for b in range(nz):
+    for b in range(nz):          # W = M_z R_z (M_z symmetric: row b is column b)
         for j in range(ni):
             rr = Rz[b * ni + j]
             if rr != 0.0:
                 for a in range(nz):
-                    mab = Mz[a * nz + b]
-                    if mab != 0.0:
-                        W[a * ni + j] += mab * rr
+                    W[a * ni + j] += Mz[b * nz + a] * rr
     for i in range(ni * ni):
         Mi[i] = 0.0
     for a in range(nz):
@@ -334,12 +337,12 @@ def reduce_and_solve(p, ws):
                 for j in range(i, ni):
                     Mi[i * ni + j] += rr * W[a * ni + j]
     for a in range(nz):
-        s = Qz[a]
-        for b in range(nz):
-            sb = Sc[b]
-            if sb != 0.0:
-                s -= Mz[a * nz + b] * sb
-        tq[a] = s
+        tq[a] = Qz[a]
+    for b in range(nz):
+        sb = Sc[b]
+        if sb != 0.0:
+            for a in range(nz):
+                tq[a] -= Mz[b * nz + a] * sb
     for i in range(ni):
         Qi[i] = 0.0
     for a in range(nz):

@@ -51,7 +51,7 @@ from .compile import (CUT_DISTANCE, CUT_REVOLUTE, CUT_SPHERICAL, CUT_W, DRV_CONS
                       NODEI_W, PRISMATIC, REVOLUTE)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _o(p, h):
     return int(p[h])
 
@@ -205,7 +205,7 @@ def forward_bias(p, zd, ws):
 
 
 # --- points ----------------------------------------------------------------------------
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def point_global(ws_R, ws_r, node, lp, out):
     """Global position of the point lp (node frame) of node (-1: ground, lp is global)."""
     if node < 0:
@@ -216,7 +216,7 @@ def point_global(ws_R, ws_r, node, lp, out):
         out[i] = ws_r[3 * node + i] + R[3 * i] * lp[0] + R[3 * i + 1] * lp[1] + R[3 * i + 2] * lp[2]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def vec_global(ws_R, node, lv, out):
     if node < 0:
         out[0], out[1], out[2] = lv[0], lv[1], lv[2]
@@ -226,7 +226,7 @@ def vec_global(ws_R, node, lv, out):
         out[i] = R[3 * i] * lv[0] + R[3 * i + 1] * lv[1] + R[3 * i + 2] * lv[2]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def point_velocity(Z, node, P, out):
     """Velocity of the point at global position P moving with node: ṡ + ω x P."""
     if node < 0:
@@ -238,7 +238,7 @@ def point_velocity(Z, node, P, out):
     out[2] = s[2] + s[3] * P[1] - s[4] * P[0]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def point_accel0(Z, E, node, P, v, out):
     """Acceleration of a node point at z̈ = 0: ṡ̇ + α x P + ω x v (v its velocity)."""
     if node < 0:
@@ -252,7 +252,7 @@ def point_accel0(Z, E, node, P, v, out):
 
 
 # --- driven coordinates -------------------------------------------------------------------
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def driven_value(p, i, t):
     """(f, ḟ, f̈) of driven coordinate i at time t."""
     D = p[_o(p, H_DRV) + DRV_W * i:]
@@ -325,7 +325,7 @@ def constraint_residual(p, t, z, ws, phi):
         phi[int(D[DRV_W * i + 4])] = z[int(D[DRV_W * i])] - f
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _add_point_cols(p, ws, node, stop, P, row, sign, dvec, J, nz):
     """Add sign * (dP/dż_j) into rows row..row+2 of J (or projected on dvec into one row
     when dvec is not None-like: dvec[3] > 0), for the nodes from ``node`` up to ``stop``."""
@@ -354,7 +354,7 @@ def _add_point_cols(p, ws, node, stop, P, row, sign, dvec, J, nz):
         k = int(NI[k * NODEI_W])
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _add_rot_cols(p, ws, node, stop, va, vb, row, sign_a, J, nz):
     """d(va . vb)/dż_j for nodes carrying va (sign_a = +1) or vb (sign_a = -1)."""
     NI = p[_o(p, H_NODEI):]
@@ -526,7 +526,7 @@ def lu_factor(A, m, piv):
     return pmin / pmax
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def lu_solve(A, m, piv, b):
     """Solve in place A x = b with the factors of :func:`lu_factor`."""
     for k in range(m):
@@ -588,20 +588,26 @@ def velocity_transform(p, t, zdi, ws):
         Rz[i] = 0.0
     for j in range(ni):
         cj = int(part[nd + j])
+        Rz[cj * ni + j] = 1.0
+        nonzero = False
         for i in range(nd):
             b[i] = -J[int(rows[i]) * nz + cj]
+            if b[i] != 0.0:
+                nonzero = True
+        if not nonzero:          # a coordinate outside every loop: its column of R_z is e_j
+            continue
         lu_solve(LU, nd, piv, b)
         for i in range(nd):
             Rz[int(part[i]) * ni + j] = b[i]
-        Rz[cj * ni + j] = 1.0
-    constraint_phit(p, t, phit)
-    for i in range(nd):
-        b[i] = -phit[int(rows[i])]
-    lu_solve(LU, nd, piv, b)
     for i in range(nz):
         sv[i] = 0.0
-    for i in range(nd):
-        sv[int(part[i])] = b[i]
+    if _o(p, H_NDRV) > 0:   # rheonomic rows: s_v = -Φ_zd⁻¹ Φ_t
+        constraint_phit(p, t, phit)
+        for i in range(nd):
+            b[i] = -phit[int(rows[i])]
+        lu_solve(LU, nd, piv, b)
+        for i in range(nd):
+            sv[int(part[i])] = b[i]
     for a in range(nz):
         s = sv[a]
         for j in range(ni):
