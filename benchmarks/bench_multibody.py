@@ -1,61 +1,107 @@
 """Benchmark of the multibody engine: one right-hand side evaluation after warm-up.
 
-Run ``python benchmarks/bench_multibody.py``. Reports, per mechanism, the
-coordinates / independent velocities / constraint rows, microseconds per
-evaluation of the compiled ``free_rhs`` (the subsystem's derivatives with the
-inputs held), and the time of the first call (JIT compile, or loading the cache).
-Not a test: numbers depend on the machine.
+Run ``python benchmarks/bench_multibody.py`` (add ``--no-cold`` to skip the cold
+compile measurement). For each mechanism it reports the coordinates z, the
+independent velocities ż_i and the constraint rows, then the time of one
+evaluation of the compiled right-hand side
+
+* in a compiled loop (how the suite's compiled integrators call it), and
+* called from Python (how SciPy's integrators call it: dispatch overhead included),
+
+best of several repetitions. The JIT compile time is measured in a fresh
+subprocess with an empty numba cache (cold) and again with the cache filled (warm).
+Not a test: the numbers depend on the machine and its load.
 """
 
 from __future__ import annotations
 
+import os
+import subprocess
 import sys
+import tempfile
 import time
 
 import numpy as np
+from numba import njit
+
+from evcosim.multibody import MultibodySystem
+from evcosim.multibody.dynamics import free_rhs
 
 
-def _timeit(fn, *args, n_min=2000, t_min=0.5):
-    fn(*args)
-    n, best = n_min, np.inf
-    t_total = 0.0
-    while t_total < t_min:
+@njit(cache=True)
+def _loop(n, y, p, dy):
+    acc = 0.0
+    for _ in range(n):
+        free_rhs(0.0, y, p, dy)
+        acc += dy[0]
+    return acc
+
+
+def _cases():
+    from evcosim.multibody import examples as ex
+    return [("10-body chain", ex.chain(10)),
+            ("30-body tree (revolute)", ex.random_tree(30, seed=3, types=("revolute",))),
+            ("four-bar", ex.four_bar()),
+            ("car-like rig: floating chassis, 4 corners of 2 dof, 8 loops", ex.car_rig())]
+
+
+def _best(fn, reps=7, n=2000):
+    best = np.inf
+    for _ in range(reps):
         t0 = time.perf_counter()
-        for _ in range(n):
-            fn(*args)
-        dt = time.perf_counter() - t0
-        t_total += dt
-        best = min(best, dt / n)
-    return best
+        fn(n)
+        best = min(best, (time.perf_counter() - t0) / n)
+    return best * 1e6
+
+
+_COLD = """
+import time
+t0 = time.perf_counter()
+import numpy as np
+from evcosim.multibody import MultibodySystem, examples as ex
+from evcosim.multibody.dynamics import free_rhs, derivatives, outputs
+s = MultibodySystem(ex.car_rig())
+u = np.zeros(len(s.cm.inputs)); dy = np.empty(s.y0.size); v = np.zeros(len(s.cm.outputs))
+free_rhs(0.0, s.y0, s.p, dy); derivatives(0.0, s.y0, u, s.p, dy); outputs(0.0, s.y0, u, s.p, v)
+print(time.perf_counter() - t0)
+"""
+
+
+def _compile_times():
+    with tempfile.TemporaryDirectory() as d:
+        env = dict(os.environ, NUMBA_CACHE_DIR=d)
+        out = []
+        for _ in range(2):
+            r = subprocess.run([sys.executable, "-c", _COLD], env=env, capture_output=True, text=True)
+            if r.returncode:
+                raise RuntimeError(r.stderr)
+            out.append(float(r.stdout.strip().splitlines()[-1]))
+    return out
 
 
 def main(argv=None):
-    t0 = time.perf_counter()
-    from evcosim.multibody import MultibodySystem, examples as ex
-    from evcosim.multibody.dynamics import free_rhs
-    t_import = time.perf_counter() - t0
-    cases = [("10-body chain", ex.chain(10)),
-             ("30-body tree", ex.random_tree(30, seed=3, types=("revolute", "prismatic", "universal",
-                                                                 "spherical"))),
-             ("four-bar", ex.four_bar()),
-             ("car-like rig (14 dof, closed loops)", ex.car_rig())]
+    argv = list(argv or [])
     rows = []
-    for i, (label, model) in enumerate(cases):
-        t0 = time.perf_counter()
+    for label, model in _cases():
         s = MultibodySystem(model)
-        t_build = time.perf_counter() - t0
         y, p = s.y0.copy(), s.p
         dy = np.empty(y.size)
-        t0 = time.perf_counter()
-        free_rhs(0.0, y, p, dy)
-        t_first = time.perf_counter() - t0
-        us = _timeit(free_rhs, 0.0, y, p, dy) * 1e6
-        rows.append((label, s.nz, s.ni, s.nm, us, t_build, t_first))
-    print(f"import {t_import:.2f} s")
-    print(f"| mechanism | z | ż_i | Φ rows | µs / rhs | build (incl. compile) [s] | first rhs call [s] |")
-    print("|---|---:|---:|---:|---:|---:|---:|")
+        _loop(1, y, p, dy)
+        us_loop = _best(lambda n: _loop(n, y, p, dy))
+
+        def py(n):
+            for _ in range(n):
+                free_rhs(0.0, y, p, dy)
+        us_py = _best(py)
+        rows.append((label, s.nz, s.ni, s.nm, us_loop, us_py))
+    print("| mechanism | z | ż_i | Φ rows | µs / rhs (compiled loop) | µs / rhs (Python call) |")
+    print("|---|---:|---:|---:|---:|---:|")
     for r in rows:
-        print(f"| {r[0]} | {r[1]} | {r[2]} | {r[3]} | {r[4]:.2f} | {r[5]:.2f} | {r[6]:.3f} |")
+        print(f"| {r[0]} | {r[1]} | {r[2]} | {r[3]} | {r[4]:.2f} | {r[5]:.2f} |")
+    if "--no-cold" not in argv:
+        cold, warm = _compile_times()
+        print(f"\nJIT compile of the engine (import, car-like rig build, rhs, derivatives, outputs): "
+              f"cold {cold:.1f} s, cached {warm:.1f} s")
     return 0
 
 
