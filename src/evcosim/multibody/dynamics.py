@@ -42,7 +42,7 @@ import numpy as np
 from numba import njit
 
 from .compile import (BODY_W, H_ALPHA, H_BODY, H_GX, H_GY, H_GZ, H_JF, H_JS, H_NI, H_NJF, H_NJS,
-                      H_ND, H_NM, H_NN, H_NOB, H_NOC, H_NODEI, H_NODEM, H_NSPR, H_NW, H_NWORK, H_NZ,
+                      H_ND, H_NN, H_NOB, H_NOC, H_NODEI, H_NODEM, H_NSPR, H_NW, H_NWORK, H_NZ,
                       H_OB, H_OC, H_PART, H_ROWS, H_UCONST, H_NU, H_SDATA, H_SPR, H_W_B, H_W_E, H_W_LU, H_W_MS, H_W_Mb,
                       H_W_Mi, H_W_Mz, H_W_PS, H_W_Qb, H_W_Qi, H_W_Qz, H_W_R, H_W_Rz, H_W_Sc,
                       H_W_T9, H_W_W, H_W_Z, H_W_ext, H_W_phi, H_W_piv, H_W_r, H_W_t1, H_W_t2,

@@ -43,8 +43,8 @@ import math
 import numpy as np
 from numba import njit
 
-from .compile import (CUT_DISTANCE, CUT_REVOLUTE, CUT_SPHERICAL, CUT_W, DRV_CONSTANT, DRV_HARMONIC,
-                      DRV_SPLINE, DRV_TABLE, DRV_W, FIXED, H_CUT, H_DDATA, H_DRV, H_NCUT, H_NDRV,
+from .compile import (CUT_DISTANCE, CUT_REVOLUTE, CUT_W, DRV_CONSTANT, DRV_HARMONIC,
+                      DRV_TABLE, DRV_W, FIXED, H_CUT, H_DDATA, H_DRV, H_NCUT, H_NDRV,
                       H_ND, H_NI, H_NM, H_NN, H_NODEA, H_NODEI, H_NODEO, H_NODEQ, H_NZ, H_PART, H_ROWS, H_W_B,
                       H_W_E, H_W_J, H_W_LU, H_W_R, H_W_Rz, H_W_U, H_W_Z, H_W_bias, H_W_phi,
                       H_W_phit, H_W_piv, H_W_r, H_W_sv, H_W_Sc, H_W_T9, H_W_t1, H_W_t2, H_W_zd,

@@ -26,11 +26,9 @@ import numpy as np
 
 from ..solvers.base import OdeProblem
 from ..subsystem import Subsystem
-from .compile import (H_NCUTROWS, H_ND, H_NI, H_NM, H_NZ, H_PART, H_ROWS, H_UCONST, H_W_B, H_W_E, H_W_J,
-                      H_W_Mb, H_W_Mz, H_W_Qb, H_W_Qz, H_W_R, H_W_Z, H_W_ext, H_W_phi, H_W_r,
-                      H_W_zd, H_W_zdd, compile_model)
+from .compile import H_NCUTROWS, H_ND, H_NI, H_PART, H_ROWS, H_UCONST, H_W_zd, compile_model
 from .dynamics import (derivatives, free_rhs, full_accelerations, new_workspace, outputs,
-                       outputs_kernel, rhs_kernel, spring_state)
+                       rhs_kernel, spring_state)
 from .kinematics import (constraint_jacobian, constraint_phit, constraint_residual,
                          factor_dependent, forward_positions, forward_velocities, kinematics,
                          project_positions, velocity_transform)
@@ -76,6 +74,7 @@ class MultibodySystem:
         self.user_forces = [f for f in model.forces if isinstance(f, UserForce)]
         self.residual_log: list[tuple[float, float, float]] = []
         self.repartitions: list[tuple[float, tuple[str, ...]]] = []
+        self.projection_failures: list[tuple[float, float]] = []
         q0 = {c: v for j in model.joints for c, v in zip(j.coordinates, j.q0)}
         qd0 = {c: v for j in model.joints for c, v in zip(j.coordinates, j.qd0)}
         self._qd0_given = tuple(c for c in self.coordinates if qd0[c] != 0.0)
@@ -417,9 +416,8 @@ class MultibodySystem:
             constraint_residual(mine, t, z, ws, phi)
             before = float(np.abs(phi).max())
             it, after = project_positions(mine, float(t), z, ws, self.project_tol, 20)
-            if it < 0:
-                # keep the best iterate; the solver's next steps will show the failure
-                pass
+            if it < 0:   # keep the best iterate, book the failure (solvers never raise)
+                self.projection_failures.append((float(t), float(after)))
             y[x_offset:x_offset + nz] = z
             self.residual_log.append((float(t), before, float(after)))
             if self.recondition and self._cond(z, t, mine) > self.recondition * self._cond_ref:
@@ -646,6 +644,3 @@ def _table_integral(x, F, d):
     val = float(np.sum(0.5 * (Fv(knots[1:]) + Fv(knots[:-1])) * np.diff(knots)))
     return val if d >= 0 else -val
 
-
-_unused = (H_NI, H_NM, H_NZ, H_W_B, H_W_E, H_W_J, H_W_Mb, H_W_Mz, H_W_Qb, H_W_Qz, H_W_R, H_W_Z,
-           H_W_ext, H_W_phi, H_W_r, H_W_zdd, outputs_kernel)

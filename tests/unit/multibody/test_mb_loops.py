@@ -115,3 +115,22 @@ def test_baumgarte_stabilisation_decays_violation(alpha):
         ratio = np.array([np.linalg.norm(s.residual(y[:3])) / phi0 for y in res.y])
         expect = np.exp(-a * res.t)
         assert np.abs(ratio / expect - 1).max() < (1e-4 if a else 1e-6)
+
+
+def test_slider_crank_acceleration_problem():
+    # z'' = R_z zi'' + S_c against central differences of the velocity problem along the
+    # motion with constant crank acceleration; tolerance 1e-6 relative
+    s = MultibodySystem(ex.slider_crank(0.1, 0.35))
+    y = s.y0
+    alpha = 3.0
+    zdd = s.kinematic_accelerations(0.0, y, [alpha])
+    zd = s.velocities(0.0, y)
+    h = 1e-5
+
+    def zd_at(dt):
+        z = y[:3] + zd * dt + 0.5 * zdd * dt * dt
+        yy = np.concatenate([z, [y[3] + alpha * dt]])
+        yy = s.projector()(0.0, yy)
+        return s.velocities(0.0, yy)
+    fd = (zd_at(h) - zd_at(-h)) / (2 * h)
+    assert np.abs(fd - zdd).max() < 1e-6 * np.abs(zdd).max()
