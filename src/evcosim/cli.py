@@ -63,7 +63,7 @@ def cmd_run(args) -> int:
     model = build_model(args.scenario, args.set)
     options = solver_options(model.config, model.input_spacing)
     method = args.method or model.config["solver"]["method"]
-    result = run_model(model, method=method, options=options)
+    result = run_model(model, method=method, options=options, progress=sys.stderr.isatty() and not args.quiet)
     outdir = Path(args.out) if args.out else Path("out") / model.config["scenario"]["name"]
     fmt = args.format or model.config["output"]["format"]
     write_result(result, outdir, fmt)

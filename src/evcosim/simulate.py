@@ -34,14 +34,40 @@ def solver_options(cfg: dict, input_spacing: float = float("inf")) -> SolverOpti
                          max_steps=s["max_steps"])
 
 
-def run_model(model: Model, *, method: str | None = None, options: SolverOptions | None = None) -> Result:
-    """Integrate a built model and assemble its Result."""
+class _ProgressBar:
+    """A tqdm bar in simulated seconds, shown only once a run has taken 2 s."""
+
+    def __init__(self, t_end: float):
+        from tqdm import tqdm
+        self.bar = tqdm(total=round(t_end, 3), unit="s", unit_scale=False, delay=2.0, leave=False,
+                        desc="simulating", bar_format="{desc} {bar} {n:.1f}/{total:.1f} s [{elapsed}<{remaining}]")
+
+    def __call__(self, t: float):
+        self.bar.update(max(0.0, min(t, self.bar.total) - self.bar.n))
+
+    def close(self):
+        self.bar.close()
+
+
+def run_model(model: Model, *, method: str | None = None, options: SolverOptions | None = None,
+              progress: bool = False) -> Result:
+    """Integrate a built model and assemble its Result.
+
+    ``progress`` shows a progress bar on standard error for runs longer than 2 s
+    (with the integrators that report progress: SciPy's and CVODE)."""
     method = method or model.config["solver"]["method"]
     options = options or solver_options(model.config, model.input_spacing)
     solver = get_solver(method)
     problem = model.assembly.problem()
+    bar = _ProgressBar(model.t_end) if progress else None
+    options.progress = bar
     t0 = time.perf_counter()
-    sol = solver.solve(problem, model.t_eval, options)
+    try:
+        sol = solver.solve(problem, model.t_eval, options)
+    finally:
+        if bar is not None:
+            bar.close()
+        options.progress = None
     status, message = "success", ""
     if sol.status == "event":
         action = model.event_actions.get(sol.event, "error")

@@ -102,6 +102,8 @@ class SolverOptions:
     h : fixed step [s] for fixed-step methods (RK4); ignored by adaptive ones.
     first_step, max_step : [s], None for the method's own choice.
     max_steps : safety limit on the number of steps (failure past it).
+    progress : optional callable ``progress(t)`` told the time reached now and then,
+        by the solvers that can without changing their result (a progress bar).
     """
 
     rtol: float = 1e-6
@@ -110,6 +112,7 @@ class SolverOptions:
     first_step: float | None = None
     max_step: float | None = None
     max_steps: int = 10_000_000
+    progress: Callable | None = None
 
 
 @dataclass

@@ -278,16 +278,17 @@ def ccall_i32(typingctx, fn, args):
 
 
 @njit(cache=True)
-def _drive(f_cvode, f_nst, f_maxst, mem, yv, ydata, t_eval, i0, Y, max_steps, tret, nst):
-    """CVode(CV_NORMAL) to each output time from ``t_eval[i0]``; returns
-    (last flag, number of rows filled). ``tret``/``nst`` are 1-element buffers."""
+def _drive(f_cvode, f_nst, f_maxst, mem, yv, ydata, t_eval, i0, i_end, Y, max_steps, tret, nst):
+    """CVode(CV_NORMAL) to each output time ``t_eval[i0:i_end]``; returns
+    (last flag, number of rows filled). ``tret``/``nst`` are 1-element buffers.
+    CVODE carries on between calls, so a run in chunks gives the same result."""
     n = Y.shape[1]
     yd = carray(f64_ptr(ydata, 0), n)
     pt = tret.ctypes.data
     pn = nst.ctypes.data
     flag = np.int32(0)
     i = i0
-    while i < t_eval.size:
+    while i < i_end:
         ccall_i32(f_nst, (mem, pn))
         rem = max_steps - nst[0]
         if rem < 1:
@@ -439,10 +440,19 @@ class NativeCvodeSolver:
                                       f"({flag_text(flag)})", key="solver")
             tret = np.zeros(1)
             nst = np.zeros(1, dtype=np.int64)
-            flag, n_out = _drive(S.addr["CVode"], S.addr["CVodeGetNumSteps"],
-                                 S.addr["CVodeSetMaxNumSteps"], mem.value, y, ydata, t_eval,
-                                 n_pre, Y, int(options.max_steps), tret, nst)
-            flag, n_out = int(flag), int(n_out)
+            # with a progress callback the output loop runs in chunks (same result)
+            chunk = max(1, (m - n_pre) // 50) if options.progress is not None else m
+            n_out = n_pre
+            while True:
+                i_end = min(n_out + chunk, m)
+                flag, n_out = _drive(S.addr["CVode"], S.addr["CVodeGetNumSteps"],
+                                     S.addr["CVodeSetMaxNumSteps"], mem.value, y, ydata, t_eval,
+                                     n_out, i_end, Y, int(options.max_steps), tret, nst)
+                flag, n_out = int(flag), int(n_out)
+                if options.progress is not None:
+                    options.progress(float(tret[0]))
+                if flag < 0 or flag == CV_ROOT_RETURN or n_out >= m:
+                    break
             y_r = np.ctypeslib.as_array((ctypes.c_double * n).from_address(ydata)).copy()
             t_r = float(tret[0])
             stats, h_last, t_cur = self._stats(mem)

@@ -152,7 +152,10 @@ class ScipySolver:
         project = problem.project if self.name != "lsoda" else None
         h_last = np.nan
         h_restart = None
+        progress = options.progress
         while solver.status == "running":
+            if progress is not None:
+                progress(solver.t)
             if stats.n_steps >= options.max_steps:
                 return done("failed", f"{self.name}: maximum number of steps exceeded at t = "
                             f"{solver.t:.10g}", t_r=solver.t, y_r=solver.y, h_last=h_last,
