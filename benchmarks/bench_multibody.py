@@ -8,7 +8,7 @@ evaluation of the compiled right-hand side
 * in a compiled loop (how the suite's compiled integrators call it), and
 * called from Python (how SciPy's integrators call it: dispatch overhead included),
 
-best of several repetitions. The JIT compile time is measured in a fresh
+best of several repetitions, in CPU time of the process. The JIT compile time is measured in a fresh
 subprocess with an empty numba cache (cold) and again with the cache filled (warm).
 Not a test: the numbers depend on the machine and its load.
 """
@@ -46,11 +46,13 @@ def _cases():
 
 
 def _best(fn, reps=7, n=2000):
+    """Best of ``reps`` batches of ``n`` calls, in CPU time of this process (so that
+    other jobs sharing the machine inflate the figures less than wall time would)."""
     best = np.inf
     for _ in range(reps):
-        t0 = time.perf_counter()
+        t0 = time.process_time()
         fn(n)
-        best = min(best, (time.perf_counter() - t0) / n)
+        best = min(best, (time.process_time() - t0) / n)
     return best * 1e6
 
 

@@ -320,6 +320,12 @@ def reduce_and_solve(p, ws):
     Mi = ws[_o(p, H_W_Mi):]
     Qi = ws[_o(p, H_W_Qi):]
     tq = ws[_o(p, H_W_t1):]
+    if _o(p, H_ND) == 0:   # open tree: R_z = I, S_c = 0, the reduced system is the tree's
+        for i in range(ni * ni):
+            Mi[i] = Mz[i]
+        for i in range(ni):
+            Qi[i] = Qz[i]
+        return _cholesky_solve(Mi, Qi, ni)
     for i in range(nz * ni):
         W[i] = 0.0
     for b in range(nz):          # W = M_z R_z (M_z symmetric: row b is column b)
@@ -351,7 +357,14 @@ def reduce_and_solve(p, ws):
             rr = Rz[a * ni + i]
             if rr != 0.0:
                 Qi[i] += rr * ta
-    # Cholesky (upper triangle holds Mi), L stored in the lower triangle
+    return _cholesky_solve(Mi, Qi, ni)
+
+
+@njit(cache=True, inline="always")
+def _cholesky_solve(Mi, Qi, ni):
+    """Solve Mi x = Qi in place (x into Qi) by Cholesky; the upper triangle of the
+    row-major Mi holds the matrix, L is written into the lower one. False if Mi is
+    not positive definite."""
     for j in range(ni):
         s = Mi[j * ni + j]
         for k in range(j):

@@ -616,9 +616,7 @@ class MultibodySystem:
         joints = {}
         for j in self.model.joints:
             k = self.cm.node_of_body[j.child]
-            P = r[k]
-            if j.type in ("floating",):
-                P = r[k]
+            P = r[k]   # the joint point (moved along the axis for sliding joints)
             F, N = S[k, :3], S[k, 3:]
             joints[j.name] = (F.copy(), (N - np.cross(P, F)).copy())
         driven = {}
