@@ -9,7 +9,8 @@ evaluation of the compiled right-hand side
 * called from Python (how SciPy's integrators call it: dispatch overhead included),
 
 best of several repetitions, in CPU time of the process. The JIT compile time is measured in a fresh
-subprocess with an empty numba cache (cold) and again with the cache filled (warm).
+subprocess with an empty numba cache (cold) and again with the cache filled (warm),
+as wall and CPU time of that subprocess.
 Not a test: the numbers depend on the machine and its load.
 """
 
@@ -58,14 +59,14 @@ def _best(fn, reps=7, n=2000):
 
 _COLD = """
 import time
-t0 = time.perf_counter()
+t0, c0 = time.perf_counter(), time.process_time()
 import numpy as np
 from evcosim.multibody import MultibodySystem, examples as ex
 from evcosim.multibody.dynamics import free_rhs, derivatives, outputs
 s = MultibodySystem(ex.car_rig())
 u = np.zeros(len(s.cm.inputs)); dy = np.empty(s.y0.size); v = np.zeros(len(s.cm.outputs))
 free_rhs(0.0, s.y0, s.p, dy); derivatives(0.0, s.y0, u, s.p, dy); outputs(0.0, s.y0, u, s.p, v)
-print(time.perf_counter() - t0)
+print(time.perf_counter() - t0, time.process_time() - c0)
 """
 
 
@@ -77,7 +78,7 @@ def _compile_times():
             r = subprocess.run([sys.executable, "-c", _COLD], env=env, capture_output=True, text=True)
             if r.returncode:
                 raise RuntimeError(r.stderr)
-            out.append(float(r.stdout.strip().splitlines()[-1]))
+            out.append([float(x) for x in r.stdout.strip().splitlines()[-1].split()])
     return out
 
 
@@ -101,9 +102,9 @@ def main(argv=None):
     for r in rows:
         print(f"| {r[0]} | {r[1]} | {r[2]} | {r[3]} | {r[4]:.2f} | {r[5]:.2f} |")
     if "--no-cold" not in argv:
-        cold, warm = _compile_times()
+        (cold, cold_cpu), (warm, warm_cpu) = _compile_times()
         print(f"\nJIT compile of the engine (import, car-like rig build, rhs, derivatives, outputs): "
-              f"cold {cold:.1f} s, cached {warm:.1f} s")
+              f"cold {cold:.1f} s wall / {cold_cpu:.1f} s CPU, cached {warm:.1f} s wall / {warm_cpu:.1f} s CPU")
     return 0
 
 
