@@ -139,3 +139,19 @@ def test_schemas_are_complete():
     for schema in (dc_motor.SCHEMA, battery.SCHEMA, chopper.SCHEMA):
         for p in schema.params:
             assert p.unit and p.doc, p.key
+
+
+@pytest.mark.parametrize("Ui", [5.0, 50.0, 200.0])
+def test_regen_current_stays_at_or_below_the_maximum_power_point(Ui):
+    """Braking current never exceeds Ui / (2 Ra): the armature then always delivers
+    power (Ua Ia <= 0), the most at Ui / (2 Ra)."""
+    from evcosim.components.controllers import armature_command, regen_current
+    Ra, Lm, If, ig, eta = 0.516, 1.5, 0.4, 8.25, 0.98
+    for T in (10.0, 500.0, 5000.0):
+        Ia = regen_current(T, Lm, If, ig, eta, Ui, Ra, 300.0, 1.0)
+        assert -Ia <= min(Ui / (2 * Ra), 300.0) + 1e-12
+        c, d, lo, hi = armature_command(0, 0.0, 0.5, Ui, Ra, Ia)
+        Ua = c                                   # a voltage command: Ua = Ui + Ra Ia_ref
+        assert Ua * Ia <= 1e-12
+    # fade 0 (below the cut-off speed): no regeneration
+    assert regen_current(500.0, Lm, If, ig, eta, Ui, Ra, 300.0, 0.0) == 0.0

@@ -22,13 +22,15 @@ Pedal laws (armature duty alpha)
   discharges while braking. No friction brakes.
 * ``regen`` (default) -- a two-quadrant chopper, alpha in [0, 1]. Gas g sets the
   armature voltage between the back-emf (no current, coasting) and the full bus
-  voltage: Ua = (1 - g) Ui + g U. Brake b (which wins over gas) runs a regenerative
-  current controller alpha = clip((Ui + Ra Ia_ref) / U, 0, 1) with
-  Ia_ref = -b Ia_regen_max w(v), w fading regeneration out smoothly between the
-  cut-off speed v_cut and 2 v_cut (below v_cut friction only). Friction brakes act
-  in series: the rear axle always takes its share (1 - front_share) of the
-  requested torque b T_brake_max; on the front axle friction supplies what
-  regeneration does not.
+  voltage: Ua = (1 - g) Ui + g U. Brake b (which wins over gas) asks for the wheel
+  torque b T_brake_max; the rear axle takes its share (1 - front_share) by
+  friction, and the front share T_f is served regeneration first (series
+  blending): a current controller alpha = clip((Ui + Ra Ia_ref) / U, 0, 1) with
+  Ia_ref = -min(T_f eta / (ig Lm If), Ia_regen_max, Ui / (2 Ra)) w(v): at most the
+  current of the maximum recovered power Ui Ia - Ra Ia^2 (beyond it the copper loss
+  eats the gain and the pack would discharge while braking), w fading regeneration
+  out smoothly between the cut-off speed v_cut and 2 v_cut (below v_cut friction
+  only); front friction supplies what regeneration does not.
 """
 
 from __future__ import annotations
@@ -40,7 +42,7 @@ from ..params import Param, Schema
 SCHEMA = Schema("controller", [
     Param("pedal_law", "regen", "-", "armature duty law", kind="str", choices=("regen", "source")),
     Param("fwc_law", "smooth", "-", "field-weakening law", kind="str", choices=("smooth", "source")),
-    Param("Ia_regen_max_A", 400.0, "A", "armature current at full brake pedal (regen law)", lo=0.0),
+    Param("Ia_regen_max_A", 300.0, "A", "largest regenerative armature current (regen law)", lo=0.0),
     Param("regen_cutoff_kmh", 5.0, "km/h", "below this speed no regeneration, friction only", lo=0.0),
     Param("tau_field_s", 0.2, "s", "field current tracking time constant (smooth FWC)", lo=0.0, lo_open=True),
     Param("fw_base_speed_rpm", 2800.0, "rpm", "speed above which the smooth law weakens the field",
@@ -83,11 +85,20 @@ def field_command(law, If, wm, Rf, Lf, If0, n_base_rpm, tau_f):
 
 
 @njit(cache=True)
-def armature_command(law, gas, brake, Ui, Ra, Ia_regen_max, fade):
-    """Armature channel (c [V], d, lo, hi); ``fade`` in [0, 1] is the regeneration weight w(v)."""
+def regen_current(T_front, Lm, If, ig, eta, Ui, Ra, Ia_regen_max, fade):
+    """Armature current reference [A] (<= 0) that brakes the front axle with T_front
+    [N m], limited to Ia_regen_max and to the maximum-power point |Ui| / (2 Ra) (more
+    current would recover less: Ra Ia^2 grows faster than Ui Ia), weighted by the
+    low-speed fade w(v)."""
+    kt = Lm * max(If, 1e-6) * ig / eta      # wheel torque per armature ampere
+    return -min(T_front / kt, Ia_regen_max, abs(Ui) / (2.0 * Ra)) * fade
+
+
+@njit(cache=True)
+def armature_command(law, gas, brake, Ui, Ra, Ia_ref):
+    """Armature channel (c [V], d, lo, hi); ``Ia_ref`` the regenerative current reference."""
     if law == 1:
         return 0.0, gas - brake, -1.0, 1.0
     if brake > 0.0:
-        Ia_ref = -brake * Ia_regen_max * fade
         return Ui + Ra * Ia_ref, 0.0, 0.0, 1.0
     return (1.0 - gas) * Ui, gas, 0.0, 1.0

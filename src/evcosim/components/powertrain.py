@@ -37,7 +37,7 @@ from ..subsystem import Subsystem
 from . import battery, chopper, controllers, dc_motor, transmission
 from .battery import open_circuit_voltage, rc_rate, soc_rate
 from .chopper import conduction_loss, solve_bus
-from .controllers import armature_command, field_command, smoothstep
+from .controllers import armature_command, field_command, regen_current, smoothstep
 from .dc_motor import armature_rate, back_emf, field_rate, torque
 from .transmission import axle_torque
 
@@ -91,7 +91,9 @@ def operating_point(x, u, p):
     Ui = back_emf(p[LM], If, wm)
     v = abs(w_axle) * p[R_WHEEL]
     fade = smoothstep((v - p[V_CUT]) / max(p[V_CUT], 1e-9))
-    ca, da, lo_a, hi_a = armature_command(int(p[PEDAL]), gas, brake, Ui, p[RA], p[IA_REGEN], fade)
+    T_req = brake * p[TB_MAX]
+    Ia_ref = regen_current(T_req * p[FRONT], p[LM], If, p[IG], p[ETA], Ui, p[RA], p[IA_REGEN], fade)
+    ca, da, lo_a, hi_a = armature_command(int(p[PEDAL]), gas, brake, Ui, p[RA], Ia_ref)
     cf, df, lo_f, hi_f = field_command(int(p[FWC]), If, wm, p[RF], p[LF], p[IF0], p[N_BASE], p[TAU_F])
     Ploss = conduction_loss(Ia, p[VSW], p[RSW])
     U, I, alpha, beta, disc = solve_bus(Uoc - U0, p[R0], Ia, If, ca, da, lo_a, hi_a,
@@ -102,7 +104,6 @@ def operating_point(x, u, p):
     Tbf = 0.0
     Tbr = 0.0
     if int(p[PEDAL]) == 0:
-        T_req = brake * p[TB_MAX]
         Tbr = T_req * (1.0 - p[FRONT])
         Tbf = max(T_req * p[FRONT] - max(-T_axle, 0.0), 0.0)
     return Ia, If, U0, SOC, wm, Ui, Tm, T_axle, Tbf, Tbr, U, I, alpha, beta, Ploss, Uoc, disc
