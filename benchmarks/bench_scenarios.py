@@ -13,30 +13,14 @@ from __future__ import annotations
 
 import argparse
 import os
-import platform
 import statistics
 import subprocess
 import sys
 import time
 
-import numpy as np
 
-
-def machine() -> str:
-    cpu = "unknown CPU"
-    try:
-        with open("/proc/cpuinfo") as fh:
-            for line in fh:
-                if line.startswith("model name"):
-                    cpu = line.split(":", 1)[1].strip()
-                    break
-    except OSError:
-        pass
-    import numba
-    import scipy
-    return (f"{platform.system()} {platform.machine()}, {cpu}, {os.cpu_count()} cores; Python "
-            f"{platform.python_version()}, numpy {np.__version__}, scipy {scipy.__version__}, numba {numba.__version__}")
-
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from _machine import machine  # noqa: E402
 
 # solvers too slow on the long cycle to be worth timing there (explicit on a stiff problem)
 SKIP_ON_CYCLE = {"rk4", "rk45", "rk23", "dop853", "radau", "trapezoid"}

@@ -23,7 +23,6 @@ from __future__ import annotations
 
 import argparse
 import os
-import platform
 import subprocess
 import sys
 
@@ -31,23 +30,7 @@ import numpy as np
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, HERE)
-
-
-def machine() -> str:
-    cpu = platform.processor() or platform.machine()
-    try:
-        with open("/proc/cpuinfo") as f:
-            for line in f:
-                if line.startswith("model name"):
-                    cpu = line.split(":", 1)[1].strip()
-                    break
-    except OSError:
-        pass
-    import numba
-    import scipy
-    return (f"{platform.platform()} | {cpu} | {os.cpu_count()} cpus | Python "
-            f"{platform.python_version()} | numpy {np.__version__} | scipy {scipy.__version__} | "
-            f"numba {numba.__version__}")
+from _machine import machine  # noqa: E402
 
 
 def problems():
