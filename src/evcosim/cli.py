@@ -1,4 +1,4 @@
-"""Command line: ``evcosim run | plot | study | list | show | params``.
+"""Command line: ``evcosim run | plot | study | list | show | params | fmu-export | cosim``.
 
 Bad input prints one line naming the key, file and line and what is allowed, and
 exits 2; a run that ends on a physical limit or a solver failure writes its
@@ -177,6 +177,8 @@ def parser() -> argparse.ArgumentParser:
     pa = sub.add_parser("params", help="every parameter with unit, default and meaning")
     pa.add_argument("section", nargs="?")
     pa.set_defaults(func=cmd_params)
+    from .fmi.cli import add_commands as add_fmi_commands
+    add_fmi_commands(sub)
     return ap
 
 

@@ -1,0 +1,15 @@
+"""FMI 2.0 for co-simulation: export evcosim subsystems as FMUs, import FMUs as units.
+
+* :func:`evcosim.fmi.export.build_fmu`: the powertrain, the longitudinal car (or
+  the driver) of a scenario as a PythonFMU co-simulation FMU with state get/set;
+  the FMU needs a Python with evcosim installed at run time.
+* :class:`evcosim.fmi.unit.FmuUnit`: any FMI 2.0 co-simulation FMU, through FMPy,
+  as a unit of the weak-coupling protocol (:mod:`evcosim.coupling.weak.unit`).
+* :class:`evcosim.fmi.stepper.SubsystemUnit`: an evcosim subsystem stepped
+  between communication points (the engine inside the exported FMUs).
+* :mod:`evcosim.fmi.cosim`: a fixed-step Jacobi / Gauss-Seidel master and the
+  connection-file runner behind ``evcosim cosim``.
+
+Nothing here is imported by ``import evcosim``; FMPy and PythonFMU are needed
+only by these modules.
+"""

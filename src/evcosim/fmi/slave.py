@@ -1,0 +1,245 @@
+"""The FMI 2.0 co-simulation slave behind every exported evcosim FMU.
+
+An exported FMU (:func:`evcosim.fmi.export.build_fmu`) carries, in its
+``resources`` folder, a short entry script whose single class combines
+:class:`EvcosimSlaveMixin` with PythonFMU's ``Fmi2Slave``, and
+``evcosim_fmu.json``: the role, the scenario exactly as resolved at export
+(every section, overrides applied), the integrator settings and a fingerprint of
+the subsystem's parameters and initial state. At instantiation the slave rebuilds
+the subsystem from that scenario with the installed evcosim and refuses to run if
+the fingerprint differs (another evcosim version would silently change the
+model otherwise). The FMU therefore needs, at run time, a Python with numpy,
+numba, scikit-sundae and evcosim installed (PythonFMU's binary embeds that
+interpreter, or uses the running one when the importer is itself Python).
+
+Variables
+---------
+* inputs (causality input, continuous, start 0): the subsystem's inputs;
+* outputs (causality output, continuous): the subsystem's outputs;
+* ``state.<name>`` (local, continuous): the subsystem's states, for recording;
+* parameters (fixed, set before initialisation): ``solver.rtol``,
+  ``solver.atol`` (multiplier of the per-state absolute tolerance scales),
+  ``solver.max_step`` [s] (0: none) and ``solver.method`` (a name from the
+  integrator registry). The tolerance argument of ``fmi2SetupExperiment`` is not
+  used: these parameters set the accuracy, so an importer cannot change the
+  model's answer by accident.
+
+Units are given as ``unit`` attributes (with their ``UnitDefinitions``) and in
+the descriptions. The model structure declares the output dependencies from the
+subsystem's feedthrough (none for the car, so importers see no algebraic loop).
+
+Stepping: inputs are held constant over each ``fmi2DoStep`` (no input
+derivatives, ``canInterpolateInputs = false``) and the subsystem is integrated
+by :class:`evcosim.fmi.stepper.SubsystemUnit`. ``fmi2GetFMUstate`` /
+``fmi2SetFMUstate`` save and restore time, states and inputs
+(``canGetAndSetFMUstate`` and ``canSerializeFMUstate`` are true), which is all a
+master needs for rollback. A physical stop event inside a step (battery empty,
+power limit) makes that step return ``fmi2Error`` with the reason in the log.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from pathlib import Path
+from xml.etree.ElementTree import Element, SubElement
+
+import numpy as np
+
+CONFIG_NAME = "evcosim_fmu.json"
+ROLES = ("powertrain", "vehicle", "car", "driver")
+
+# namespaces of the FMU entry scripts, one reference per execution (see export.ENTRY)
+_HELD_NAMESPACES: list = []
+
+
+def hold_namespace(ns: dict) -> None:
+    """Keep one more reference to an entry script's module namespace.
+
+    PythonFMU 0.7's loader (``findClass``) executes the entry script in its module's
+    namespace at every ``fmi2Instantiate`` and then decrements the reference count
+    of that namespace, which it only borrowed; without this, the module's
+    dictionary is freed after a few instantiations in one process."""
+    _HELD_NAMESPACES.append(ns)
+
+
+def fingerprint(sub) -> str:
+    """Hash of what defines a subsystem instance: names, parameters, initial state."""
+    h = hashlib.sha256()
+    h.update(repr((sub.name, sub.states, sub.inputs, sub.outputs, sub.feedthrough)).encode())
+    h.update(np.ascontiguousarray(sub.params, float).tobytes())
+    h.update(np.ascontiguousarray(sub.x0, float).tobytes())
+    return h.hexdigest()
+
+
+def subsystem_for(role: str, raw: dict, source: str = "FMU resources"):
+    """The subsystem of ``role`` built from a resolved scenario's raw sections."""
+    from ..errors import ConfigError
+    from ..scenarios.build import build_model
+    from ..scenarios.loader import Scenario
+    import copy
+    sc = Scenario(raw=copy.deepcopy(raw), source=source)
+    model = build_model(sc)
+    key = "vehicle" if role == "car" else role
+    if key not in model.roles:
+        raise ConfigError(f"no subsystem for role {role!r}", allowed=", ".join(ROLES))
+    if role == "car" and model.config["scenario"]["vehicle_model"] != "longitudinal":
+        raise ConfigError("role 'car' is the longitudinal car: the scenario's vehicle_model is "
+                          f"{model.config['scenario']['vehicle_model']!r}", key="scenario.vehicle_model",
+                          allowed="longitudinal (or use role 'vehicle')")
+    return model.assembly.by_name[model.roles[key]]
+
+
+class EvcosimSlaveMixin:
+    """FMI 2.0 co-simulation slave of one evcosim subsystem (mix into ``Fmi2Slave``)."""
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        from pythonfmu.enums import Fmi2Causality, Fmi2Variability
+        from pythonfmu.variables import Real, String
+
+        cfg = json.loads((Path(self.resources) / CONFIG_NAME).read_text())
+        self._cfg = cfg
+        self.modelName = cfg["model_identifier"]
+        self.description = cfg["description"]
+        self.author = "evcosim"
+        self.version = cfg.get("evcosim_version")
+        sub = subsystem_for(cfg["role"], cfg["scenario"])
+        if fingerprint(sub) != cfg["fingerprint"]:
+            from ..errors import ModelError
+            raise ModelError(f"FMU {self.modelName}: the installed evcosim builds a different "
+                             f"{cfg['role']} subsystem from the stored scenario than the one exported "
+                             f"(exported with evcosim {cfg.get('evcosim_version')})")
+        self._sub = sub
+        self._unit = None
+        self._t = 0.0
+        self._x = sub.x0.copy()
+        self._u = np.zeros(sub.n_u)
+        self._v = np.zeros(sub.n_v)
+        self._v_valid = False
+        s = cfg["solver"]
+        self.rtol, self.atol, self.max_step, self.method = \
+            float(s["rtol"]), float(s["atol"]), float(s["max_step"]), str(s["method"])
+
+        units = sub.units
+        cont = Fmi2Variability.continuous
+
+        def desc(n, kind):
+            u = units.get(n, "")
+            return f"{kind} {n} [{u}]" if u else f"{kind} {n}"
+
+        for i, n in enumerate(sub.inputs):
+            self.register_variable(Real(
+                n, causality=Fmi2Causality.input, variability=cont, start=0.0,
+                description=desc(n, f"{sub.name} input"),
+                getter=lambda i=i: float(self._u[i]), setter=lambda v, i=i: self._set_input(i, v)),
+                nested=False)
+        for i, n in enumerate(sub.outputs):
+            self.register_variable(Real(
+                n, causality=Fmi2Causality.output, variability=cont,
+                description=desc(n, f"{sub.name} output"),
+                getter=lambda i=i: float(self._outputs()[i])), nested=False)
+        for i, n in enumerate(sub.states):
+            self.register_variable(Real(
+                f"state.{n}", causality=Fmi2Causality.local, variability=cont,
+                description=desc(n, f"{sub.name} state"),
+                getter=lambda i=i: float(self._state_values()[i])), nested=False)
+        fixed, par = Fmi2Variability.fixed, Fmi2Causality.parameter
+        for name, attr, text in (("solver.rtol", "rtol", "relative tolerance of the integrator"),
+                                 ("solver.atol", "atol", "multiplier of the per-state absolute "
+                                                         "tolerance scales"),
+                                 ("solver.max_step", "max_step", "largest integrator step [s] "
+                                                                 "(0: none)")):
+            self.register_variable(Real(
+                name, causality=par, variability=fixed, start=getattr(self, attr), description=text,
+                getter=lambda a=attr: float(getattr(self, a)),
+                setter=lambda v, a=attr: setattr(self, a, float(v))), nested=False)
+        self.register_variable(String(
+            "solver.method", causality=par, variability=fixed, start=self.method,
+            description="integrator of the subsystem (evcosim registry name)",
+            getter=lambda: self.method, setter=lambda v: setattr(self, "method", str(v))), nested=False)
+
+    # --- values ------------------------------------------------------------------
+    def _set_input(self, i, value):
+        self._u[i] = float(value)
+        self._v_valid = False
+
+    def _state_values(self):
+        return self._unit.x if self._unit is not None else self._x
+
+    def _time(self):
+        return self._unit.t if self._unit is not None else self._t
+
+    def _outputs(self):
+        if not self._v_valid:
+            self._sub.outputs_fn(float(self._time()), np.ascontiguousarray(self._state_values()),
+                                 self._u, self._sub.params, self._v)
+            self._v_valid = True
+        return self._v
+
+    # --- FMI calls ---------------------------------------------------------------
+    def setup_experiment(self, start_time, stop_time=None, tolerance=None):
+        self._t = float(start_time or 0.0)
+        self._v_valid = False
+
+    def exit_initialization_mode(self):
+        from .stepper import SubsystemUnit
+        self._unit = SubsystemUnit(self._sub, method=self.method, rtol=self.rtol, atol=self.atol,
+                                   max_step=self.max_step or None)
+        self._unit.setup(self._t)
+        self._unit.x = self._x.copy()
+        self._v_valid = False
+
+    def do_step(self, current_time, step_size):
+        from pythonfmu.enums import Fmi2Status
+        from ..errors import EvcosimError
+        try:
+            self._unit.set_inputs(current_time, self._u[:, None])
+            self._unit.do_step(current_time, step_size)
+        except EvcosimError as exc:
+            self.log(str(exc), Fmi2Status.error)
+            return False
+        finally:
+            self._v_valid = False
+        return True
+
+    def _get_fmu_state(self):
+        return {"t": float(self._time()), "x": [float(v) for v in self._state_values()],
+                "u": [float(v) for v in self._u],
+                "solver": [self.rtol, self.atol, self.max_step, self.method]}
+
+    def _set_fmu_state(self, state):
+        self.rtol, self.atol, self.max_step, self.method = state["solver"]
+        self._u = np.array(state["u"], dtype=float)
+        x = np.array(state["x"], dtype=float)
+        if self._unit is None:
+            self._t, self._x = float(state["t"]), x
+        else:
+            self._unit.t, self._unit.x = float(state["t"]), x
+        self._v_valid = False
+
+    # --- model description ------------------------------------------------------
+    def to_xml(self, model_options=dict()) -> Element:
+        root = super().to_xml(model_options)
+        sub = self._sub
+        used = sorted({sub.units.get(n, "") for n in (*sub.inputs, *sub.outputs, *sub.states)} - {""})
+        defs = Element("UnitDefinitions")
+        for u in used:
+            SubElement(defs, "Unit", name=u)
+        children = list(root)
+        pos = next(k for k, c in enumerate(children) if c.tag == "CoSimulation") + 1
+        root.insert(pos, defs)
+        index = {}
+        for k, sv in enumerate(root.find("ModelVariables"), start=1):
+            name = sv.get("name")
+            index[name] = k
+            base = name[len("state."):] if name.startswith("state.") else name
+            real = sv.find("Real")
+            if real is not None and sub.units.get(base) and sv.get("causality") != "parameter":
+                real.set("unit", sub.units[base])
+        deps = " ".join(str(index[i]) for i in sub.inputs if i in sub.feedthrough)
+        outs = root.find("ModelStructure/Outputs")
+        if outs is not None:
+            for unk in outs:
+                unk.set("dependencies", deps)
+        return root
