@@ -29,20 +29,11 @@ from numba import njit
 
 from ..params import Param, Schema
 from ..subsystem import Subsystem
+from .road_load import ROAD_LOAD
 
 SCHEMA = Schema("bench", [
-    Param("mass_kg", 1500.0, "kg", "vehicle mass used by the rolling and grade terms", lo=0.0, lo_open=True),
-    Param("Cx", 0.30, "-", "drag coefficient", lo=0.0),
-    Param("frontal_area_m2", 2.2, "m^2", "frontal area", lo=0.0),
-    Param("air_density_kgm3", 1.225, "kg/m^3", "air density", lo=0.0),
-    Param("g_mps2", 9.81, "m/s^2", "gravitational acceleration", lo=0.0, lo_open=True),
-    Param("f0", 0.012, "-", "rolling resistance coefficient, constant part", lo=0.0),
-    Param("fv", 0.0, "(s/m)^n", "rolling resistance, speed part", lo=0.0),
-    Param("fv_exponent", 2.5, "-", "exponent n of the speed part", lo=0.0),
-    Param("grade_percent", 0.0, "%", "road grade", lo=-100.0, hi=100.0),
+    *ROAD_LOAD,
     Param("inertia_force_N", 2800.0, "N", "equivalent inertia force F_inertia (2000 kg x 1.4 m/s^2)", lo=0.0),
-    Param("wheel_radius_m", 0.437264, "m", "wheel radius r", lo=0.0, lo_open=True),
-    Param("v_eps_mps", 0.01, "m/s", "regularisation speed of the resisting-force sign", lo=0.0, lo_open=True),
 ], doc="powertrain bench load")
 
 STATES = ("theta_m", "wm", "E_load", "E_drive")

@@ -39,19 +39,11 @@ from numba import njit
 
 from ..params import Param, Schema
 from ..subsystem import Subsystem
+from .road_load import ROAD_LOAD
 
 SCHEMA = Schema("vehicle", [
-    Param("mass_kg", 1500.0, "kg", "vehicle mass", lo=0.0, lo_open=True),
-    Param("Cx", 0.30, "-", "aerodynamic drag coefficient", lo=0.0),
-    Param("frontal_area_m2", 2.2, "m^2", "frontal area", lo=0.0),
-    Param("air_density_kgm3", 1.225, "kg/m^3", "air density", lo=0.0),
-    Param("g_mps2", 9.81, "m/s^2", "gravitational acceleration", lo=0.0, lo_open=True),
-    Param("f0", 0.012, "-", "rolling resistance coefficient, constant part", lo=0.0),
-    Param("fv", 0.0, "(s/m)^n", "rolling resistance coefficient, speed part fv |V|^n", lo=0.0),
-    Param("fv_exponent", 2.5, "-", "exponent n of the speed part", lo=0.0),
-    Param("grade_percent", 0.0, "%", "road grade, 100 tan(theta) (uphill positive)", lo=-100.0, hi=100.0),
+    *ROAD_LOAD,
     Param("mu", 1.0, "-", "tyre-road friction coefficient", lo=0.0, lo_open=True),
-    Param("wheel_radius_m", 0.437264, "m", "tyre rolling radius", lo=0.0, lo_open=True),
     Param("wheel_inertia_kgm2", 1.0, "kg m^2", "spin inertia of one wheel", lo=0.0),
     Param("wheelbase_m", 2.6, "m", "wheelbase L", lo=0.0, lo_open=True),
     Param("cg_to_front_m", 1.1, "m", "centre of mass behind the front axle", lo=0.0),
@@ -61,7 +53,6 @@ SCHEMA = Schema("vehicle", [
     Param("tyre_E", 0.0, "-", "Magic Formula curvature factor", hi=1.0),
     Param("slip_speed_min_mps", 1.0, "m/s", "low-speed regularisation v_lo of the slip denominator",
           lo=0.0, lo_open=True),
-    Param("v_eps_mps", 0.01, "m/s", "regularisation speed of the resisting-force sign", lo=0.0, lo_open=True),
     Param("brake_w_eps_radps", 0.5, "rad/s", "regularisation speed of the wheel brake sign", lo=0.0, lo_open=True),
     Param("v0_mps", 0.0, "m/s", "initial speed (wheels rolling without slip)"),
 ], doc="longitudinal car")
