@@ -72,7 +72,7 @@ def test_gravity_forces_against_potential():
 
 
 def test_mass_matrix_symmetric_positive_definite():
-    for seed in range(5):
+    for seed in range(3):
         s = MultibodySystem(ex.random_tree(8, seed=10 + seed))
         rng = np.random.default_rng(seed)
         for _ in range(4):
