@@ -23,7 +23,7 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from _machine import machine  # noqa: E402
 
 # solvers too slow on the long cycle to be worth timing there (explicit on a stiff problem)
-SKIP_ON_CYCLE = {"rk4", "rk45", "rk23", "dop853", "radau", "trapezoid"}
+SKIP_ON_CYCLE = {"rk4", "rk45", "rk23", "dop853", "radau"}
 
 
 def time_runs(fn, repeats):
