@@ -22,22 +22,25 @@ def _find(cols, suffix):
     return None
 
 
-def _lines(ax, t, cols, units, names, labels=None):
-    for i, n in enumerate(names):
-        ax.plot(t, cols[n], label=(labels[i] if labels else n))
-    ax.grid(True, alpha=0.3)
-    if len(names) > 1:
-        ax.legend()
-
-
-def _time_plot(names_units, title):
+def _time_plot(names, title):
+    """Signals against time; a second axis when the units differ."""
     def fig(t, cols, units, ax, summary):
-        names = [n for n in names_units if n in cols]
-        if not names:
+        present = [n for n in names if n in cols]
+        if not present:
             return False
-        _lines(ax, t, cols, units, names)
+        groups = {}
+        for n in present:
+            groups.setdefault(units.get(n, ""), []).append(n)
+        axes = [ax] + ([ax.twinx()] if len(groups) > 1 else [])
+        lines = []
+        for k, (a, (unit, group)) in enumerate(zip(axes, list(groups.items())[:2])):
+            for j, n in enumerate(group):
+                lines += a.plot(t, cols[n], color=f"C{k * 3 + j}", label=n.split(".")[-1])
+            a.set_ylabel(" / ".join(n.split(".")[-1] for n in group) + f" [{unit}]")
+        ax.grid(True, alpha=0.3)
+        if len(lines) > 1:
+            ax.legend(lines, [ln.get_label() for ln in lines])
         ax.set_xlabel("time [s]")
-        ax.set_ylabel(" / ".join(f"{n.split('.')[-1]} [{units.get(n, '')}]" for n in names))
         ax.set_title(title)
         return True
     return fig
