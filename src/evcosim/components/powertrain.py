@@ -54,7 +54,6 @@ UNITS = dict(Ia="A", If="A", U0="V", SOC="-", gas="-", brake="-", omega_axle="ra
              **{s: "J" for s in STATES if s.startswith("E_")})
 SCHEMAS = (dc_motor.SCHEMA, battery.SCHEMA, chopper.SCHEMA, transmission.SCHEMA, controllers.SCHEMA)
 
-# packed parameter layout (scalars, then the OCV table)
 # energy audit terms: (label, "state" integral | "delta" of an output, signal, sign);
 # sign -1 for the source, +1 for sinks and stores; "bond" marks the exchange with
 # the vehicle, which cancels in the whole-car balance
@@ -71,6 +70,7 @@ ENERGY = (
     ("bond: axle work delivered", "state", "E_axle_out", 1),
 )
 
+# packed parameter layout (scalars, then the OCV table)
 (RA, LA, RF, LF, LM, IF0, R0, R1, CAP, Q0, SOC_MIN, SOC_MAX, VSW, RSW, IG, ETA, PEDAL, FWC,
  IA_REGEN, V_CUT, TAU_F, N_BASE, TB_MAX, FRONT, R_WHEEL, N_OCV) = range(26)
 N_SCALAR = 26

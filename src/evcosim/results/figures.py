@@ -61,6 +61,15 @@ def _torque_power(t, cols, units, ax, summary):
     return True
 
 
+def _speed_axes(ax, title):
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel("speed [km/h]")
+    ax.grid(True, alpha=0.3)
+    ax.legend()
+    ax.set_title(title)
+    return True
+
+
 def _speeds(t, cols, units, ax, summary):
     v = _find(cols, ".speed_kmh")
     if v is None:
@@ -69,12 +78,7 @@ def _speeds(t, cols, units, ax, summary):
     r = (summary or {}).get("parameters", {}).get("vehicle", {}).get("wheel_radius_m")
     if "vehicle.omega_f" in cols and r:
         ax.plot(t, cols["vehicle.omega_f"] * r * 3.6, "--", label="driven wheel surface speed (omega r)")
-    ax.set_xlabel("time [s]")
-    ax.set_ylabel("speed [km/h]")
-    ax.grid(True, alpha=0.3)
-    ax.legend()
-    ax.set_title("wheel and vehicle speed")
-    return True
+    return _speed_axes(ax, "wheel and vehicle speed")
 
 
 def _tracking(t, cols, units, ax, summary):
@@ -85,12 +89,7 @@ def _tracking(t, cols, units, ax, summary):
     ax.plot(t, cols[v], label="actual", color="C0", lw=1)
     ax.fill_between(t, cols["driver.v_target"] * 3.6 - 2, cols["driver.v_target"] * 3.6 + 2,
                     color="k", alpha=0.1, label="+-2 km/h")
-    ax.set_xlabel("time [s]")
-    ax.set_ylabel("speed [km/h]")
-    ax.grid(True, alpha=0.3)
-    ax.legend()
-    ax.set_title("cycle: target against actual speed")
-    return True
+    return _speed_axes(ax, "cycle: target against actual speed")
 
 
 FIGURES = {
