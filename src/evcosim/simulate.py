@@ -62,8 +62,13 @@ def run_model(model: Model, *, method: str | None = None, options: SolverOptions
     bar = _ProgressBar(model.t_end) if progress else None
     options.progress = bar
     t0 = time.perf_counter()
+    coupling = None
     try:
-        sol = solver.solve(problem, model.t_eval, options)
+        if model.config["scenario"]["coupling"] == "weak":
+            from .coupling.weak.scenario import run_weak
+            sol, coupling, _ = run_weak(model, method, options)
+        else:
+            sol = solver.solve(problem, model.t_eval, options)
     finally:
         if bar is not None:
             bar.close()
@@ -86,6 +91,9 @@ def run_model(model: Model, *, method: str | None = None, options: SolverOptions
                     f"(open circuit {cols[f'{pt}.Uoc'][-1]:.0f} V)")
     wall = time.perf_counter() - t0
     summary = summarise(model, sol, cols, v, wall, status, message)
+    if coupling is not None:
+        summary["coupling"] = coupling
+        summary["warnings"] += coupling["warnings"]
     res = summary["energy_audit"].get("relative_residual", 0.0)
     if res > AUDIT_WARNING:
         summary["warnings"].append(

@@ -18,7 +18,7 @@ from ..cycles import Cycle, load_cycle
 from ..drivers import cycle_tracker, pedal_schedule
 from ..errors import ConfigError
 from ..vehicle import bench, longitudinal
-from .loader import OUTPUT, SCENARIO, SOLVER, Scenario, load_scenario
+from .loader import COUPLING, OUTPUT, SCENARIO, SOLVER, Scenario, load_scenario
 
 
 @dataclass
@@ -80,7 +80,7 @@ DRIVERS = {
     "cycle": (cycle_tracker.SCHEMA, _driver_cycle),
 }
 
-COMMON = {s.section: s for s in (SCENARIO, SOLVER, OUTPUT, *powertrain.SCHEMAS)}
+COMMON = {s.section: s for s in (SCENARIO, SOLVER, COUPLING, OUTPUT, *powertrain.SCHEMAS)}
 
 
 def schemas_for(vehicle_model: str, driver: str) -> dict:

@@ -29,7 +29,8 @@ SCENARIO = Schema("scenario", [
     Param("vehicle_model", "longitudinal", "-", "vehicle subsystem", kind="str",
           choices=("longitudinal", "bench")),
     Param("driver", "pedals", "-", "driver subsystem", kind="str", choices=("pedals", "cycle")),
-    Param("coupling", "tight", "-", "coupling method", kind="str", choices=("tight",)),
+    Param("coupling", "tight", "-", "coupling method: one integrator (tight) or co-simulation of "
+          "the powertrain and vehicle units (weak, see [coupling])", kind="str", choices=("tight", "weak")),
     Param("t_end_s", 0.0, "s", "end time; 0 means the cycle's duration (driver = cycle)", lo=0.0),
     Param("output_step_s", 0.01, "s", "spacing of the output time series", lo=0.0, lo_open=True),
 ], doc="what to simulate")
@@ -43,6 +44,42 @@ SOLVER = Schema("solver", [
     Param("first_step_s", 0.0, "s", "first step (0: method's choice)", lo=0.0),
     Param("max_steps", 10_000_000, "-", "most steps before the run is declared failed", kind="int", lo=1),
 ], doc="integrator settings")
+
+COUPLING = Schema("coupling", [
+    Param("scheme", "gauss-seidel", "-", "master algorithm", kind="str",
+          choices=("jacobi", "gauss-seidel", "iterated")),
+    Param("order", 2, "-", "input extrapolation / interpolation order k (error O(H^(k+1)))", kind="int",
+          lo=0, hi=2),
+    Param("macro_step_s", 0.01, "s", "macro (communication) step H; the first step when adaptive",
+          lo=0.0, lo_open=True),
+    Param("adaptive", "off", "-", "adaptive macro step: Richardson with rollback, or the extrapolation "
+          "defect", kind="str", choices=("off", "richardson", "defect")),
+    Param("rtol", 1e-4, "-", "relative tolerance of the adaptive step's error estimate", lo=1e-12, hi=1.0),
+    Param("atol", 1.0, "-", "multiplier of the absolute scales of the exchanged signals "
+          "(1 N m, 0.01 rad/s, 0.001 m/s)", lo=0.0, lo_open=True),
+    Param("H_min_s", 1e-6, "s", "smallest adaptive macro step", lo=0.0, lo_open=True),
+    Param("H_max_s", 0.0, "s", "largest adaptive macro step (0: unbounded)", lo=0.0),
+    Param("gs_order", "powertrain-first", "-", "Gauss-Seidel sequence (auto: feedthrough order, which "
+          "puts the vehicle first; powertrain-first interpolates the fast torques and is more accurate)",
+          kind="str", choices=("auto", "powertrain-first", "vehicle-first")),
+    Param("inner", "jacobi", "-", "sweep inside an iterated step", kind="str",
+          choices=("jacobi", "gauss-seidel")),
+    Param("max_iterations", 20, "-", "most repetitions of an iterated macro step", kind="int", lo=1),
+    Param("iteration_tol", 1e-6, "-", "relative change of the coupling values that ends the iteration",
+          lo=1e-14, hi=1.0),
+    Param("nepce", False, "-", "energy-conserving correction of the axle torque (NEPCE)", kind="bool"),
+    Param("restart", "jump", "-", "restart a carried-on integrator where its inputs jump, always, or never",
+          kind="str", choices=("jump", "always", "never")),
+    Param("powertrain_method", "", "-", "integrator of the powertrain unit (empty: [solver] method)",
+          kind="str"),
+    Param("vehicle_method", "", "-", "integrator of the vehicle unit (empty: [solver] method)", kind="str"),
+    Param("powertrain_rate", 1, "-", "communication steps of the powertrain unit per macro step "
+          "(multirate)", kind="int", lo=1),
+    Param("vehicle_rate", 1, "-", "communication steps of the vehicle unit per macro step", kind="int", lo=1),
+    Param("parallel", False, "-", "step the units of a Jacobi step in parallel threads", kind="bool"),
+    Param("breakpoints", True, "-", "communication points on the knots of the driver's time table, "
+          "extrapolation restarted there", kind="bool"),
+], doc="weak coupling (co-simulation) settings, used when scenario.coupling = 'weak'")
 
 OUTPUT = Schema("output", [
     Param("format", "parquet", "-", "time-series file format", kind="str", choices=("parquet", "csv")),

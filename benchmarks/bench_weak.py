@@ -1,0 +1,110 @@
+"""Weak against tight coupling at equal accuracy, per scheme.
+
+Reference: the tight run with rtol 1e-10 (atol scales x 1e-6). The tight run with
+the scenario's integrator settings has an error e_tight against it; for each weak
+scheme the largest macro step H of a halving sequence whose error is <= e_tight is
+found, and the wall time of that run is compared with the tight run's (median of
+``--repeat`` runs, compiled code warm). Error norm: max over the output times of
+|V - V_ref| / (1 m/s) and |Ia - Ia_ref| / (100 A).
+
+Also measured: carrying CVODE on through the input jumps at the communication
+points (restart = "never") against restarting it there (the default "jump").
+
+    python benchmarks/bench_weak.py [--scenario pedal-cycle] [--repeat 3]
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+
+from evcosim.simulate import simulate
+
+REF = ["solver.rtol=1e-10", "solver.atol=1e-6"]
+
+
+def error(r, ref) -> float:
+    return max(np.max(np.abs(r["vehicle.V"] - ref["vehicle.V"])),
+               np.max(np.abs(r["powertrain.Ia"] - ref["powertrain.Ia"])) / 100.0)
+
+
+def timed(name, settings, repeat):
+    best, r = [], None
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        r = simulate(name, settings)
+        best.append(time.perf_counter() - t0)
+    return r, float(np.median(best))
+
+
+SCHEMES = [
+    ("jacobi k=1", ['coupling.scheme="jacobi"', "coupling.order=1"]),
+    ("jacobi k=2", ['coupling.scheme="jacobi"', "coupling.order=2"]),
+    ("gauss-seidel k=1", ['coupling.scheme="gauss-seidel"', "coupling.order=1"]),
+    ("gauss-seidel k=2", ['coupling.scheme="gauss-seidel"', "coupling.order=2"]),
+    ("gauss-seidel k=2 powertrain first", ['coupling.scheme="gauss-seidel"', "coupling.order=2",
+                                           'coupling.gs_order="powertrain-first"']),
+    ("iterated k=2", ['coupling.scheme="iterated"', "coupling.order=2"]),
+    ("gauss-seidel k=2 adaptive defect", ['coupling.scheme="gauss-seidel"', "coupling.order=2",
+                                          'coupling.adaptive="defect"']),
+]
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--scenario", default="pedal-cycle")
+    ap.add_argument("--repeat", type=int, default=3)
+    args = ap.parse_args(argv)
+    name = args.scenario
+    ref = simulate(name, REF)
+    simulate(name)  # warm
+    tight, t_tight = timed(name, [], args.repeat)
+    e_tight = error(tight, ref)
+    print(f"{name}: tight coupling (cvode-bdf, scenario settings) error {e_tight:.3e}, "
+          f"wall {t_tight * 1e3:.1f} ms, {tight.summary['solver']['n_steps']} steps")
+    print(f"{'scheme':38s} {'H [s]':>9s} {'error':>10s} {'steps':>7s} {'wall [ms]':>10s} {'x tight':>8s}")
+    rows = []
+    for label, settings in SCHEMES:
+        weak = ['scenario.coupling="weak"'] + settings
+        adaptive = any("adaptive" in s for s in settings)
+        found = None
+        H = 0.04
+        while H >= 1e-4:
+            extra = [f"coupling.macro_step_s={H}"]
+            if adaptive:  # the step follows the error estimate: tighten its tolerance instead
+                extra = ["coupling.macro_step_s=0.001", f"coupling.rtol={H / 40:.3g}"]
+            r = simulate(name, weak + extra)
+            e = error(r, ref)
+            if e <= e_tight:
+                found = (H, extra, e)
+                break
+            H /= 2
+        if found is None:
+            print(f"{label:38s} no step down to 1e-4 s meets {e_tight:.2e}")
+            continue
+        H, extra, e = found
+        r, wall = timed(name, weak + extra, args.repeat)
+        c = r.summary["coupling"]
+        shown = f"{c['H_min_used_s']:.1e}+" if adaptive else f"{H:.2e}"
+        rows.append((label, wall))
+        print(f"{label:38s} {shown:>9s} {e:10.3e} {c['communication_points']:7d} {wall * 1e3:10.1f} "
+              f"{wall / t_tight:8.1f}")
+    if rows:
+        best = min(rows, key=lambda x: x[1])
+        print(f"best weak scheme: {best[0]}, {best[1] / t_tight:.1f} x the tight wall time "
+              f"(target: within 2 x)")
+    print("\nCVODE at the communication points (gauss-seidel k=2, H = 5 ms):")
+    for restart in ("jump", "always", "never"):
+        s = ['scenario.coupling="weak"', 'coupling.scheme="gauss-seidel"', "coupling.order=2",
+             "coupling.macro_step_s=0.005", f'coupling.restart="{restart}"']
+        r, wall = timed(name, s, args.repeat)
+        u = r.summary["coupling"]["units"]
+        print(f"  restart={restart:7s} error {error(r, ref):.3e}  wall {wall * 1e3:7.1f} ms  CVODE steps "
+              f"{u['powertrain']['n_steps'] + u['vehicle']['n_steps']}, restarts "
+              f"{u['powertrain']['n_restarts'] + u['vehicle']['n_restarts']}")
+
+
+if __name__ == "__main__":
+    main()

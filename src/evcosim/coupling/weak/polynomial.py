@@ -1,0 +1,136 @@
+"""Input polynomials: extrapolation and interpolation of exchanged signals.
+
+Between communication points a unit sees each input as a polynomial in the time
+since the start of the step, ``u_i(t) = sum_j c_ij (t - T)^j``:
+
+* extrapolation of order k through the source's values at the last k + 1
+  communication points T_n, T_n-1, ... (constant, linear, quadratic); the
+  polynomial's error over a step of length H is O(H^(k+1)), which sets the global
+  order of the non-iterative schemes (Kübler & Schiehlen 2000; Arnold, CISM 507);
+* interpolation of order k through k + 1 samples of the source's outputs inside
+  the step just computed (Gauss-Seidel, iterated coupling).
+
+Inside a native unit the polynomial is evaluated by a stateless *input source*
+subsystem whose compiled outputs read the coefficients from its parameter vector:
+
+    p = [n_u, K, T, c_00 .. c_0(K-1), c_10 .. , c_(n_u-1)(K-1)]      (K = k_max + 1)
+
+so the master changes inputs by writing into the assembled parameter vector, with
+no recompilation.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from ...subsystem import Subsystem
+
+
+@njit(cache=True)
+def polynomial_outputs(t, x, u, p, v):
+    n = int(p[0])
+    K = int(p[1])
+    s = t - p[2]
+    for i in range(n):
+        a = 3 + i * K
+        acc = p[a + K - 1]
+        for j in range(K - 2, -1, -1):
+            acc = acc * s + p[a + j]
+        v[i] = acc
+
+
+@njit(cache=True)
+def polynomial_derivatives(t, x, u, p, dx):
+    return
+
+
+def input_source(name: str, names, max_order: int = 2, units=None) -> Subsystem:
+    """A stateless subsystem whose outputs ``names`` are polynomials of degree
+    <= ``max_order`` in ``t - T`` (coefficients and T in its parameters)."""
+    names = tuple(names)
+    K = max_order + 1
+    p = np.zeros(3 + len(names) * K)
+    p[0], p[1] = len(names), K
+    return Subsystem(name=name, states=(), inputs=(), outputs=names, units=dict(units or {}),
+                     params=p, x0=np.zeros(0), derivatives=polynomial_derivatives,
+                     outputs_fn=polynomial_outputs)
+
+
+def fit(s, values, order: int) -> np.ndarray:
+    """Coefficients (n_sig, order + 1) of the polynomial in ``s`` through samples
+    ``values`` (m, n_sig) at the increasing abscissae ``s`` (m,), in Newton's
+    divided-difference form: through the last ``order + 1`` samples when m is
+    small (extrapolation through the latest points), through ``order + 1`` evenly
+    spread ones when there are more (interpolation over a step). The order is
+    reduced to m - 1 when there are fewer samples."""
+    m = len(s)
+    k = min(order, m - 1)
+    if k == 0:
+        return np.asarray(values[-1], float)[:, None].copy()
+    if m == k + 1:
+        idx = range(m)
+    else:
+        idx = [round(j * (m - 1) / k) for j in range(k + 1)]
+    if k == 1:
+        i0, i1 = idx
+        s0, s1 = float(s[i0]), float(s[i1])
+        v0, v1 = np.asarray(values[i0], float), np.asarray(values[i1], float)
+        d = (v1 - v0) / (s1 - s0)
+        return np.stack([v1 - d * s1, d], axis=1)
+    i0, i1, i2 = idx
+    s0, s1, s2 = float(s[i0]), float(s[i1]), float(s[i2])
+    v0, v1, v2 = (np.asarray(values[i], float) for i in (i0, i1, i2))
+    d01 = (v1 - v0) / (s1 - s0)
+    d12 = (v2 - v1) / (s2 - s1)
+    d = (d12 - d01) / (s2 - s0)
+    return np.stack([v2 - d12 * s2 + d * s2 * s1, d12 - d * (s2 + s1), d], axis=1)
+
+
+def fit_scalar(s, v, order: int) -> tuple:
+    """:func:`fit` for one signal with Python floats (the master's hot path):
+    ``s``, ``v`` sequences of m floats; returns the coefficients as a tuple."""
+    m = len(s)
+    k = min(order, m - 1)
+    if k == 0:
+        return (float(v[-1]),)
+    if m == k + 1:
+        idx = range(m)
+    else:
+        idx = [round(j * (m - 1) / k) for j in range(k + 1)]
+    if k == 1:
+        i0, i1 = idx
+        d = (v[i1] - v[i0]) / (s[i1] - s[i0])
+        return (v[i1] - d * s[i1], d)
+    i0, i1, i2 = idx
+    s0, s1, s2 = s[i0], s[i1], s[i2]
+    d01 = (v[i1] - v[i0]) / (s1 - s0)
+    d12 = (v[i2] - v[i1]) / (s2 - s1)
+    d = (d12 - d01) / (s2 - s0)
+    return (v[i2] - d12 * s2 + d * s2 * s1, d12 - d * (s2 + s1), d)
+
+
+def value(c, s: float) -> float:
+    """One polynomial (tuple of coefficients) at ``s``."""
+    acc = 0.0
+    for cj in reversed(c):
+        acc = acc * s + cj
+    return acc
+
+
+def evaluate(coeffs, s) -> np.ndarray:
+    """Values (n_sig,) of polynomials ``coeffs`` (n_sig, K) at ``s``."""
+    out = coeffs[:, -1].copy()
+    for j in range(coeffs.shape[1] - 2, -1, -1):
+        out = out * s + coeffs[:, j]
+    return out
+
+
+def shift(coeffs, d: float) -> np.ndarray:
+    """Coefficients of the same polynomials about ``s = d`` (Taylor shift)."""
+    c = np.array(coeffs, float)
+    K = c.shape[1]
+    for i in range(K):
+        for j in range(K - 2, i - 1, -1):
+            c[:, j] += d * c[:, j + 1]
+    return c

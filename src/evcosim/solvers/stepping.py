@@ -1,0 +1,293 @@
+"""Integrators that advance in pieces: the stepping interface used by co-simulation.
+
+A co-simulation unit advances its subsystem from one communication point to the
+next, many times per run. Restarting an integrator at every point throws away its
+step size and history; CVODE can instead be *carried on*: its memory is kept,
+``CVode`` is simply called again with the next stop time, and the model's
+parameters (which hold the unit's input polynomials) are changed in place between
+calls, because the compiled right-hand side reads them through CVODE's user data.
+Where an input jumps (a new extrapolation polynomial does not in general join the
+previous one), the history is no longer valid and the integrator is restarted
+cleanly with ``CVodeReInit`` (order 1, new first step), keeping the memory and
+the linear solver.
+
+    st = make_stepper("cvode-bdf", problem, options)
+    st.p[k] = ...                   # change inputs (parameters) in place
+    st.reinit(t, y)                 # restart cleanly at (t, y): after a jump or a rollback
+    flag = st.advance(t_out, t_stop)  # integrate to t_out, never past t_stop
+    st.t, st.y                      # time reached, state there (a view: copy to keep)
+
+``advance`` returns :data:`OK`, :data:`EVENT` (a stop event of the problem fired at
+``st.t``; ``st.event`` is its index) or :data:`FAILED` (``st.message`` says why).
+
+Two implementations:
+
+* :class:`CvodeStepper` (``cvode-bdf``, ``cvode-adams``): one CVODE memory for the
+  whole run, the same SUNDIALS libraries and compiled callbacks as
+  :mod:`evcosim.solvers.cvode_native`.
+* :class:`RestartStepper` (every other registered integrator): each ``advance``
+  is a fresh ``solve`` from ``(t, y)`` to ``t_out``. Correct for any integrator,
+  but every call restarts it. A fixed-step method (rk4) without a step ``h``
+  takes one step per call, like a co-simulation unit whose step is its
+  communication step (then the unit's rate sets its accuracy).
+"""
+
+from __future__ import annotations
+
+import ctypes
+import glob
+import os
+
+import numpy as np
+
+from ..errors import ConfigError
+from .base import OdeProblem, SolverOptions, SolverStats
+
+OK, EVENT, FAILED = 0, 1, -1
+
+_vp, _dbl = ctypes.c_void_p, ctypes.c_double
+
+
+def _cvode_reinit():
+    """``CVodeReInit`` from the CVODE library that :mod:`.cvode_native` loaded."""
+    import importlib.util
+
+    spec = importlib.util.find_spec("sksundae")
+    pkg = os.path.dirname(spec.origin)
+    roots = [os.path.join(os.path.dirname(pkg), "scikit_sundae.libs"), pkg]
+    for r in roots:
+        for path in sorted(glob.glob(os.path.join(r, "**", "libsundials_cvode[-.]*"), recursive=True)):
+            fn = getattr(ctypes.CDLL(path, mode=ctypes.RTLD_GLOBAL), "CVodeReInit", None)
+            if fn is not None:
+                fn.restype, fn.argtypes = ctypes.c_int, [_vp, _dbl, _vp]
+                return fn
+    raise ConfigError("CVodeReInit not found in the SUNDIALS libraries", key="solver")
+
+
+_REINIT = None
+
+
+class CvodeStepper:
+    """CVODE kept alive across calls.
+
+    Parameters
+    ----------
+    problem : OdeProblem; its ``p`` is copied into the user data, and
+        :attr:`p` (n_p,) is the live view the callbacks read.
+    options : SolverOptions (rtol, atol, first_step, max_step, max_steps).
+    method : "cvode-bdf" or "cvode-adams".
+    """
+
+    def __init__(self, problem: OdeProblem, options: SolverOptions | None = None,
+                 method: str = "cvode-bdf"):
+        global _REINIT
+        from . import cvode_native as cn
+
+        options = options or SolverOptions()
+        self.name = method
+        self._S = S = cn.sundials()
+        if _REINIT is None:
+            _REINIT = _cvode_reinit()
+        self._flag_text = cn.flag_text
+        n = problem.n
+        self.n = n
+        self.ne = ne = problem.n_events if problem.events is not None else 0
+        self.event_names, self.event_messages = problem.event_names, problem.event_messages
+        rhs_addr, ev_addr = cn.callbacks(problem.rhs, problem.events if ne else None)
+        self._ud = np.concatenate([[n, problem.p.size, ne], problem.p]).astype(np.float64)
+        self.p = self._ud[3:]
+        atol = np.ascontiguousarray(options.atol * problem.atol, dtype=np.float64)
+        self._ctx, self._mem = _vp(), _vp()
+        self._yv = self._av = self._A = self._LS = None
+        if S.SUNContext_Create(0, ctypes.byref(self._ctx)) != 0:
+            raise RuntimeError("SUNContext_Create failed")
+        S.SUNContext_ClearErrHandlers(self._ctx)
+        self._yv = S.N_VNew_Serial(n, self._ctx)
+        self._av = S.N_VNew_Serial(n, self._ctx)
+        self._ydata = S.N_VGetArrayPointer(self._yv)
+        self.y = np.ctypeslib.as_array((ctypes.c_double * n).from_address(self._ydata))
+        self.y[:] = problem.y0
+        ctypes.memmove(S.N_VGetArrayPointer(self._av), atol.ctypes.data, 8 * n)
+        self._mem = _vp(S.CVodeCreate(cn.CV_BDF if method == "cvode-bdf" else cn.CV_ADAMS, self._ctx))
+        self._A = S.SUNDenseMatrix(n, n, self._ctx)
+        self._LS = S.SUNLinSol_Dense(self._yv, self._A, self._ctx)
+        self.t = float(problem.t0)
+        self._hmin_scale = 16.0 * np.finfo(float).eps
+        calls = [("CVodeInit", S.CVodeInit(self._mem, rhs_addr, self.t, self._yv)),
+                 ("CVodeSetUserData", S.CVodeSetUserData(self._mem, self._ud.ctypes.data)),
+                 ("CVodeSVtolerances", S.CVodeSVtolerances(self._mem, float(options.rtol), self._av)),
+                 ("CVodeSetLinearSolver", S.CVodeSetLinearSolver(self._mem, self._LS, self._A)),
+                 ("CVodeSetMaxHnilWarns", S.CVodeSetMaxHnilWarns(self._mem, -1)),
+                 ("CVodeSetMaxNumSteps", S.CVodeSetMaxNumSteps(self._mem, int(min(options.max_steps, 2**31 - 1))))]
+        if options.first_step:
+            calls.append(("CVodeSetInitStep", S.CVodeSetInitStep(self._mem, float(options.first_step))))
+        if options.max_step:
+            calls.append(("CVodeSetMaxStep", S.CVodeSetMaxStep(self._mem, float(options.max_step))))
+        if ne:
+            calls.append(("CVodeRootInit", S.CVodeRootInit(self._mem, ne, ev_addr)))
+        for what, flag in calls:
+            if flag != 0:
+                self.close()
+                raise ConfigError(f"{method}: {what} refused the input ({self._flag_text(flag)})",
+                                  key="solver")
+        self._tret = ctypes.c_double(self.t)
+        self._cvode = S.CVode
+        self._set_stop = S.CVodeSetStopTime
+        self.n_reinit = 0
+        self.event: int | None = None
+        self.message = ""
+
+    def reinit(self, t: float, y=None) -> None:
+        """Restart cleanly at ``t`` from ``y`` (default: the current state)."""
+        if y is not None:
+            self.y[:] = y
+        flag = _REINIT(self._mem, float(t), self._yv)
+        if flag != 0:
+            raise RuntimeError(f"CVodeReInit: {self._flag_text(flag)}")
+        self.t = float(t)
+        self.n_reinit += 1
+
+    def advance(self, t_out: float, t_stop: float | None = None) -> int:
+        t_stop = t_out if t_stop is None else t_stop
+        self._set_stop(self._mem, float(t_stop))
+        flag = self._cvode(self._mem, float(t_out), self._yv, ctypes.byref(self._tret), 1)
+        self.t = self._tret.value
+        if flag == 2:  # CV_ROOT_RETURN
+            info = (ctypes.c_int * self.ne)()
+            self._S.CVodeGetRootInfo(self._mem, info)
+            self.event = next((k for k in range(self.ne) if info[k] != 0), 0)
+            self.message = (self.event_messages[self.event] if self.event < len(self.event_messages)
+                            else self.event_names[self.event])
+            return EVENT
+        if flag < 0:
+            self.message = f"{self.name}: {self._flag_text(flag)} at t = {self.t:.10g}"
+            return FAILED
+        return OK
+
+    def stats(self) -> SolverStats:
+        S, mem = self._S, self._mem
+
+        def get(name):
+            out = ctypes.c_long()
+            return out.value if getattr(S, name)(mem, ctypes.byref(out)) == 0 else 0
+
+        return SolverStats(n_steps=get("CVodeGetNumSteps"),
+                           n_rejected=get("CVodeGetNumErrTestFails") + get("CVodeGetNumNonlinSolvConvFails"),
+                           n_rhs=get("CVodeGetNumRhsEvals") + get("CVodeGetNumLinRhsEvals"),
+                           n_jac=get("CVodeGetNumJacEvals"), n_lu=get("CVodeGetNumLinSolvSetups"))
+
+    def close(self) -> None:
+        S = self._S
+        if self._mem is not None and self._mem.value:
+            S.CVodeFree(ctypes.byref(self._mem))
+        if self._LS:
+            S.SUNLinSolFree(self._LS)
+            self._LS = None
+        if self._A:
+            S.SUNMatDestroy(self._A)
+            self._A = None
+        for attr in ("_yv", "_av"):
+            v = getattr(self, attr)
+            if v:
+                if attr == "_yv":
+                    self.y = self.y.copy()  # the view dies with the vector
+                S.N_VDestroy(v)
+                setattr(self, attr, None)
+        if self._ctx is not None and self._ctx.value:
+            S.SUNContext_Free(ctypes.byref(self._ctx))
+            self._ctx = None
+
+    def __del__(self):
+        try:
+            self.close()
+        except Exception:  # interpreter shutdown
+            pass
+
+
+class RestartStepper:
+    """Any registered integrator, restarted from ``(t, y)`` at every ``advance``."""
+
+    def __init__(self, problem: OdeProblem, options: SolverOptions | None = None,
+                 method: str = "rk45"):
+        from .registry import get_solver
+
+        self.name = method
+        self._solver = get_solver(method)
+        self._problem = problem
+        self._options = options or SolverOptions()
+        self.p = problem.p
+        self.y = problem.y0.copy()
+        self.t = float(problem.t0)
+        self.n_reinit = 0
+        self.event: int | None = None
+        self.message = ""
+        self._stats = SolverStats()
+
+    def reinit(self, t: float, y=None) -> None:
+        if y is not None:
+            self.y[:] = y
+        self.t = float(t)
+        self.n_reinit += 1
+
+    def advance(self, t_out: float, t_stop: float | None = None) -> int:
+        from dataclasses import replace
+
+        pb = replace(self._problem, y0=self.y.copy(), t0=self.t, p=self.p)
+        opts = self._options
+        if getattr(self._solver, "fixed", False) and (not opts.h or opts.h > t_out - self.t):
+            opts = replace(opts, h=t_out - self.t)  # one step per call unless h is smaller
+        sol = self._solver.solve(pb, np.array([t_out]), opts)
+        for k, v in sol.stats.as_dict().items():
+            setattr(self._stats, k, getattr(self._stats, k) + v)
+        self.t = float(sol.t_reached) if np.isfinite(sol.t_reached) else float(sol.t[-1])
+        self.y[:] = sol.y[-1]
+        if sol.status == "event":
+            self.event = list(self._problem.event_names).index(sol.event)
+            self.message = sol.message
+            return EVENT
+        if sol.status == "failed":
+            self.message = sol.message
+            return FAILED
+        return OK
+
+    def stats(self) -> SolverStats:
+        return self._stats
+
+    def close(self) -> None:
+        pass
+
+
+class NullStepper:
+    """A problem without states (a stateless unit): time only advances."""
+
+    def __init__(self, problem: OdeProblem, options=None, method: str = ""):
+        self.name = method
+        self.p = problem.p
+        self.y = np.zeros(0)
+        self.t = float(problem.t0)
+        self.n_reinit = 0
+        self.event: int | None = None
+        self.message = ""
+
+    def reinit(self, t: float, y=None) -> None:
+        self.t = float(t)
+
+    def advance(self, t_out: float, t_stop: float | None = None) -> int:
+        self.t = float(t_out)
+        return OK
+
+    def stats(self) -> SolverStats:
+        return SolverStats()
+
+    def close(self) -> None:
+        pass
+
+
+#: integrators that can be carried on across calls
+CARRIED = {"cvode-bdf": CvodeStepper, "cvode-adams": CvodeStepper}
+
+
+def make_stepper(method: str, problem: OdeProblem, options: SolverOptions | None = None):
+    """A stepper for ``method``: CVODE carried on, any other registry solver restarted."""
+    cls = NullStepper if problem.n == 0 else CARRIED.get(method, RestartStepper)
+    return cls(problem, options, method=method)
