@@ -70,11 +70,11 @@ def main(argv=None):
         weak = ['scenario.coupling="weak"'] + settings
         adaptive = any("adaptive" in s for s in settings)
         found = None
-        H = 0.04
+        H = 0.32
         while H >= 1e-4:
             extra = [f"coupling.macro_step_s={H}"]
             if adaptive:  # the step follows the error estimate: tighten its tolerance instead
-                extra = ["coupling.macro_step_s=0.001", f"coupling.rtol={H / 40:.3g}"]
+                extra = ["coupling.macro_step_s=0.001", f"coupling.rtol={H / 320:.3g}"]
             r = simulate(name, weak + extra)
             e = error(r, ref)
             if e <= e_tight:

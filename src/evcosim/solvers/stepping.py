@@ -134,6 +134,10 @@ class CvodeStepper:
         self._cvode = S.CVode
         self._set_stop = S.CVodeSetStopTime
         self.n_reinit = 0
+        self._acc = [0, 0, 0, 0, 0]
+        self._long = ctypes.c_long()
+        self._tbuf = np.zeros(1)
+        self._nbuf = np.zeros(1, dtype=np.int64)
         self.event: int | None = None
         self.message = ""
 
@@ -141,6 +145,9 @@ class CvodeStepper:
         """Restart cleanly at ``t`` from ``y`` (default: the current state)."""
         if y is not None:
             self.y[:] = y
+        acc = self._counts()  # CVodeReInit zeroes the counters: book them first
+        for k in range(5):
+            self._acc[k] += acc[k]
         flag = _REINIT(self._mem, float(t), self._yv)
         if flag != 0:
             raise RuntimeError(f"CVodeReInit: {self._flag_text(flag)}")
@@ -153,28 +160,51 @@ class CvodeStepper:
         flag = self._cvode(self._mem, float(t_out), self._yv, ctypes.byref(self._tret), 1)
         self.t = self._tret.value
         if flag == 2:  # CV_ROOT_RETURN
-            info = (ctypes.c_int * self.ne)()
-            self._S.CVodeGetRootInfo(self._mem, info)
-            self.event = next((k for k in range(self.ne) if info[k] != 0), 0)
-            self.message = (self.event_messages[self.event] if self.event < len(self.event_messages)
-                            else self.event_names[self.event])
-            return EVENT
+            return self._root()
         if flag < 0:
             self.message = f"{self.name}: {self._flag_text(flag)} at t = {self.t:.10g}"
             return FAILED
         return OK
 
+    def _counts(self) -> list:
+        S, mem, out = self._S, self._mem, self._long
+        vals = []
+        for name in ("CVodeGetNumSteps", "CVodeGetNumErrTestFails", "CVodeGetNumNonlinSolvConvFails",
+                     "CVodeGetNumRhsEvals", "CVodeGetNumLinRhsEvals", "CVodeGetNumJacEvals",
+                     "CVodeGetNumLinSolvSetups"):
+            vals.append(out.value if getattr(S, name)(mem, ctypes.byref(out)) == 0 else 0)
+        return [vals[0], vals[1] + vals[2], vals[3] + vals[4], vals[5], vals[6]]
+
+    def advance_to_each(self, t_outs, i0: int, i1: int, Y, t_stop: float) -> tuple[int, int]:
+        """Integrate through ``t_outs[i0:i1]`` (never past ``t_stop``), the state at
+        each into ``Y[i]``, in one compiled loop; returns (flag, rows filled up to)."""
+        from .cvode_native import _drive
+        self._set_stop(self._mem, float(t_stop))
+        S = self._S
+        flag, i = _drive(S.addr["CVode"], S.addr["CVodeGetNumSteps"], S.addr["CVodeSetMaxNumSteps"],
+                         self._mem.value, self._yv, self._ydata, t_outs, i0, i1, Y, 2 ** 62,
+                         self._tbuf, self._nbuf)
+        self.t = float(self._tbuf[0])
+        flag = int(flag)
+        if flag == 2:
+            return self._root(), int(i)
+        if flag < 0:
+            self.message = f"{self.name}: {self._flag_text(flag)} at t = {self.t:.10g}"
+            return FAILED, int(i)
+        return OK, int(i)
+
+    def _root(self) -> int:
+        info = (ctypes.c_int * self.ne)()
+        self._S.CVodeGetRootInfo(self._mem, info)
+        self.event = next((k for k in range(self.ne) if info[k] != 0), 0)
+        self.message = (self.event_messages[self.event] if self.event < len(self.event_messages)
+                        else self.event_names[self.event])
+        return EVENT
+
     def stats(self) -> SolverStats:
-        S, mem = self._S, self._mem
-
-        def get(name):
-            out = ctypes.c_long()
-            return out.value if getattr(S, name)(mem, ctypes.byref(out)) == 0 else 0
-
-        return SolverStats(n_steps=get("CVodeGetNumSteps"),
-                           n_rejected=get("CVodeGetNumErrTestFails") + get("CVodeGetNumNonlinSolvConvFails"),
-                           n_rhs=get("CVodeGetNumRhsEvals") + get("CVodeGetNumLinRhsEvals"),
-                           n_jac=get("CVodeGetNumJacEvals"), n_lu=get("CVodeGetNumLinSolvSetups"))
+        """Counts over the whole run (restarts included)."""
+        c = [a + b for a, b in zip(self._acc, self._counts())]
+        return SolverStats(n_steps=c[0], n_rejected=c[1], n_rhs=c[2], n_jac=c[3], n_lu=c[4])
 
     def close(self) -> None:
         S = self._S

@@ -85,7 +85,7 @@ class NativeUnit:
         self.event: tuple[str, str, float] | None = None
         self.failed = ""
         self.record_times = np.zeros(0)
-        self.records: dict[int, np.ndarray] = {}
+        self.recorded = np.zeros((0, 0))   # state at record_times[i], rows < n_recorded valid
         self._v = np.zeros(max(self.assembly.n_v, 1))
         self._coeffs = np.zeros((self._n_u, self._K))
         self._pending_jump = False
@@ -125,11 +125,11 @@ class NativeUnit:
         self._started = False
         self._pending_jump = False
         self.event, self.failed = None, ""
-        self.records = {}
         rt = self.record_times
+        self.recorded = np.zeros((rt.size, self.assembly.n_x))
         self._ri = 0
         if rt.size and abs(rt[0] - t0) <= 1e-12 * max(1.0, abs(t0)):
-            self.records[0] = self._stepper.y.copy()
+            self.recorded[0] = self._stepper.y
             self._ri = 1
 
     def set_inputs(self, T: float, coeffs) -> None:
@@ -170,21 +170,35 @@ class NativeUnit:
         rt = self.record_times
         i = self._ri
         tol = 1e-12 * max(1.0, abs(t_end))
-        while i < rt.size and rt[i] < t_end - tol:  # output times strictly inside the step
-            if rt[i] > T + tol:
-                if not self._advance(rt[i], t_end):
-                    self._ri = i
-                    return
-                self.records[i] = st.y.copy()
+        while i < rt.size and rt[i] <= T + tol:
             i += 1
+        i1 = i
+        while i1 < rt.size and rt[i1] < t_end - tol:  # output times strictly inside the step
+            i1 += 1
+        if i1 > i:
+            if hasattr(st, "advance_to_each"):  # one compiled loop through them
+                flag, i = st.advance_to_each(rt, i, i1, self.recorded, t_end)
+                if flag != 0:
+                    self._ri = i
+                    self._flag(flag)
+                    return
+            else:
+                while i < i1:
+                    if not self._advance(rt[i], t_end):
+                        self._ri = i
+                        return
+                    self.recorded[i] = st.y
+                    i += 1
         self._ri = i
         if self._advance(t_end, t_end) and i < rt.size and abs(rt[i] - t_end) <= 1e3 * tol:
-            self.records[i] = st.y.copy()
+            self.recorded[i] = st.y
             self._ri = i + 1
 
     def _advance(self, t_out, t_stop) -> bool:
+        return self._flag(self._stepper.advance(t_out, t_stop))
+
+    def _flag(self, flag) -> bool:
         st = self._stepper
-        flag = st.advance(t_out, t_stop)
         if flag == EVENT:
             k = st.event
             names = self.assembly.event_names
@@ -216,13 +230,14 @@ class NativeUnit:
         self.event, self.failed = None, ""
         rt = self.record_times
         tol = 1e-12 * max(1.0, abs(t))
-        for i in [i for i in self.records if rt[i] > t + tol]:
-            del self.records[i]
-        self._ri = int(np.searchsorted(rt, t + tol, side="left"))
-        while self._ri in self.records:
-            self._ri += 1
+        self._ri = int(np.searchsorted(rt, t + tol, side="left"))  # rows after t are dropped
 
     # --- optional members ---------------------------------------------------------
+    @property
+    def n_recorded(self) -> int:
+        """Rows of :attr:`recorded` filled (the states at ``record_times[:n]``)."""
+        return self._ri
+
     @property
     def time(self) -> float:
         return self._stepper.t

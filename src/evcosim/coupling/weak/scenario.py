@@ -103,15 +103,12 @@ def run_weak(model, method: str, options: SolverOptions):
     cols = {n: j for j, n in enumerate(asm.state_names)}
     n_rows = m
     for u in units:
-        k = 0
-        while k in u.records:
-            k += 1
-        n_rows = min(n_rows, k)
+        n_rows = min(n_rows, u.n_recorded)
     Y = np.zeros((n_rows, asm.n_x))
     for u in units:
         idx = [cols[n] for n in u.state_names]
-        for i in range(n_rows):
-            Y[i, idx] = u.records[i]
+        if n_rows and idx:
+            Y[:, idx] = u.recorded[:n_rows]
     t = model.t_eval[:n_rows].copy()
     status = {"success": "success", "event": "event", "failed": "failed"}[wr.status]
     event = None
