@@ -42,8 +42,10 @@ def timed(name, settings, repeat):
 SCHEMES = [
     ("jacobi k=1", ['coupling.scheme="jacobi"', "coupling.order=1"]),
     ("jacobi k=2", ['coupling.scheme="jacobi"', "coupling.order=2"]),
-    ("gauss-seidel k=1", ['coupling.scheme="gauss-seidel"', "coupling.order=1"]),
-    ("gauss-seidel k=2", ['coupling.scheme="gauss-seidel"', "coupling.order=2"]),
+    ("gauss-seidel k=2 vehicle first (auto)", ['coupling.scheme="gauss-seidel"', "coupling.order=2",
+                                               'coupling.gs_order="auto"']),
+    ("gauss-seidel k=1 powertrain first", ['coupling.scheme="gauss-seidel"', "coupling.order=1",
+                                           'coupling.gs_order="powertrain-first"']),
     ("gauss-seidel k=2 powertrain first", ['coupling.scheme="gauss-seidel"', "coupling.order=2",
                                            'coupling.gs_order="powertrain-first"']),
     ("iterated k=2", ['coupling.scheme="iterated"', "coupling.order=2"]),

@@ -144,7 +144,7 @@ def run_weak(model, method: str, options: SolverOptions):
     e = wr.energy.get("axle", {})
     c = model.config["coupling"]
     block = dict(scheme=wr.scheme, requested_scheme=c["scheme"], extrapolation_order=c["order"],
-                 breakpoints=len(wo.breakpoints),
+                 breakpoints=int(sum(1 for b in wo.breakpoints if 0.0 < b < model.t_end)),
                  macro_step_s=c["macro_step_s"], adaptive=c["adaptive"],
                  rates=dict(powertrain=c["powertrain_rate"], vehicle=c["vehicle_rate"]),
                  gauss_seidel_order=list(master.order), nepce=c["nepce"], restart=c["restart"],
