@@ -5,7 +5,8 @@ units, under the same master, scheme and macro step.
     python benchmarks/bench_fmi.py [--repeats 3] [--t-end 10] [--steps 0.01,0.001]
 
 Rows: which units are FMUs; columns: median wall time of the whole co-simulation
-(full-throttle scenario, Gauss-Seidel and Jacobi), the cost per macro step, the
+(full-throttle scenario, Gauss-Seidel and Jacobi under the project's master,
+evcosim.coupling.weak.master), the cost per macro step, the
 extra cost per FMU step against the native run, and the largest relative
 difference of any output from the all-native run (0 means bit-identical). A
 second table splits one FMU step into its FMI calls. Times are medians after one
@@ -102,8 +103,9 @@ def main(argv=None):
         t0 = time.perf_counter()
         fmus = {"powertrain": build_fmu("powertrain", dest=Path(d) / "powertrain.fmu"),
                 "car": build_fmu("car", dest=Path(d) / "car.fmu")}
-        print(f"FMU export (both): {time.perf_counter() - t0:.2f} s; integrator cvode-bdf, rtol 1e-8, "
-              f"restarted at every communication point; t_end {args.t_end:g} s, full-throttle\n")
+        print(f"FMU export (both): {time.perf_counter() - t0:.2f} s; native units and FMU engines: "
+              f"NativeUnit, cvode-bdf, rtol 1e-8; t_end {args.t_end:g} s, full-throttle; "
+              f"the project's master, input order 0\n")
         print(f"| FMUs | scheme | H [s] | steps | wall [s] | per step [us] | extra per FMU step [us] "
               f"| max rel. diff. |")
         print("|---|---|---:|---:|---:|---:|---:|---:|")

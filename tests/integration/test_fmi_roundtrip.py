@@ -69,7 +69,7 @@ def test_model_description(fmus):
     assert cfg["solver"]["method"] == "cvode-bdf"
 
 
-@pytest.mark.parametrize("scheme", ["jacobi", "gauss-seidel"])
+@pytest.mark.parametrize("scheme", ["jacobi", "gauss-seidel", "iterated"])
 def test_fmus_in_the_master_give_the_native_answer(fmus, scheme):
     nat = cosimulate(_native(), CONNECTIONS, step=H, t_end=T_END, scheme=scheme, sequence=SEQUENCE)
     units = _with_fmus(fmus)
@@ -120,14 +120,16 @@ def test_rollback_and_serialised_state(fmus):
             u.set_inputs(k * H, drive)
             u.do_step(k * H, H)
         saved = u.get_state()
-        u.set_inputs(5 * H, drive)
-        u.do_step(5 * H, H)
-        first = u.get_outputs()
-        u.set_state(saved)
-        assert u.t == pytest.approx(5 * H)
-        u.set_inputs(5 * H, drive)
-        u.do_step(5 * H, H)
-        assert np.array_equal(u.get_outputs(), first)
+        first = None
+        for _ in range(2):                      # a restored state repeats the step exactly
+            u.set_state(saved)
+            assert u.t == pytest.approx(5 * H)
+            u.set_inputs(5 * H, drive)
+            u.do_step(5 * H, H)
+            assert not u.failed
+            first = u.get_outputs() if first is None else first
+            assert np.array_equal(u.get_outputs(), first)
+        assert u.get(["state.Ia"])[0] > 0.0
         # the serialised state restores a fresh instance
         raw = u._fmu.serializeFMUstate(saved[1])
         v = FmuUnit(fmus["powertrain"], name="other")

@@ -5,10 +5,10 @@
   the FMU needs a Python with evcosim installed at run time.
 * :class:`evcosim.fmi.unit.FmuUnit`: any FMI 2.0 co-simulation FMU, through FMPy,
   as a unit of the weak-coupling protocol (:mod:`evcosim.coupling.weak.unit`).
-* :class:`evcosim.fmi.stepper.SubsystemUnit`: an evcosim subsystem stepped
-  between communication points (the engine inside the exported FMUs).
-* :mod:`evcosim.fmi.cosim`: a fixed-step Jacobi / Gauss-Seidel master and the
-  connection-file runner behind ``evcosim cosim``.
+* :mod:`evcosim.fmi.cosim`: co-simulation of FMUs and native units under the
+  project's master (:mod:`evcosim.coupling.weak.master`) from a connection
+  file, behind ``evcosim cosim``. Native subsystems (and the engine inside the
+  exported FMUs) are :class:`evcosim.coupling.weak.native.NativeUnit`.
 
 Nothing here is imported by ``import evcosim``; FMPy and PythonFMU are needed
 only by these modules.

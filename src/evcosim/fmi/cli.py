@@ -27,16 +27,22 @@ def cmd_cosim(args) -> int:
         names = ", ".join(sorted({k.split(".", 1)[0] for k in res.columns}))
         print(f"co-simulation {res.scheme}, H = {res.step:g} s, {res.n_steps} macro steps to "
               f"t = {res.t[-1]:g} s, units {names}: {res.wall_time_s:.2f} s")
+        for w in res.info.get("warnings", []):
+            print(f"  warning: {w}")
         if out is not None:
             print(f"  outputs in {out}")
         else:
             print("  no output file (give --out or cosim.output)", file=sys.stderr)
+    if not res.ok:
+        print(f"evcosim: co-simulation {res.status} at t = {res.t[-1]:.6g} s: {res.message}"
+              + (f" (partial results in {out})" if out else ""), file=sys.stderr)
+        return 1
     return 0
 
 
 def add_commands(sub) -> None:
     """Add ``fmu-export`` and ``cosim`` to the main parser's subcommands."""
-    from .stepper import DEFAULT_ATOL, DEFAULT_METHOD, DEFAULT_RTOL
+    from .slave import DEFAULT_ATOL, DEFAULT_METHOD, DEFAULT_RTOL
     e = sub.add_parser("fmu-export", help="export the powertrain or the car as an FMI 2.0 "
                                           "co-simulation FMU (needs Python + evcosim at run time)")
     e.add_argument("role", choices=("powertrain", "car", "vehicle", "driver"))

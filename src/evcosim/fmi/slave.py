@@ -30,10 +30,14 @@ subsystem's feedthrough (none for the car, so importers see no algebraic loop).
 
 Stepping: inputs are held constant over each ``fmi2DoStep`` (no input
 derivatives, ``canInterpolateInputs = false``) and the subsystem is integrated
-by :class:`evcosim.fmi.stepper.SubsystemUnit`. ``fmi2GetFMUstate`` /
+by the project's native co-simulation unit
+(:class:`evcosim.coupling.weak.native.NativeUnit`: CVODE carried on across
+communication points, restarted where an input jumps), so an exported FMU and
+the native unit give the same numbers under the same master. ``fmi2GetFMUstate`` /
 ``fmi2SetFMUstate`` save and restore time, states and inputs
 (``canGetAndSetFMUstate`` and ``canSerializeFMUstate`` are true), which is all a
-master needs for rollback. A physical stop event inside a step (battery empty,
+master needs for rollback (the integrator restarts from a restored state, as
+the native unit does). A physical stop event inside a step (battery empty,
 power limit) makes that step return ``fmi2Error`` with the reason in the log.
 """
 
@@ -47,6 +51,11 @@ from xml.etree.ElementTree import Element, SubElement
 import numpy as np
 
 CONFIG_NAME = "evcosim_fmu.json"
+
+#: integrator settings of an exported FMU unless told otherwise (its ``solver.*`` parameters)
+DEFAULT_METHOD = "cvode-bdf"
+DEFAULT_RTOL = 1e-8
+DEFAULT_ATOL = 0.01   # multiplier of the subsystem's per-state absolute tolerance scales
 ROLES = ("powertrain", "vehicle", "car", "driver")
 
 # namespaces of the FMU entry scripts, one reference per execution (see export.ENTRY)
@@ -164,12 +173,6 @@ class EvcosimSlaveMixin:
         self._u[i] = float(value)
         self._v_valid = False
 
-    def _state_values(self):
-        return self._unit.x if self._unit is not None else self._x
-
-    def _time(self):
-        return self._unit.t if self._unit is not None else self._t
-
     def _outputs(self):
         if not self._v_valid:
             self._sub.outputs_fn(float(self._time()), np.ascontiguousarray(self._state_values()),
@@ -183,39 +186,60 @@ class EvcosimSlaveMixin:
         self._v_valid = False
 
     def exit_initialization_mode(self):
-        from .stepper import SubsystemUnit
-        self._unit = SubsystemUnit(self._sub, method=self.method, rtol=self.rtol, atol=self.atol,
-                                   max_step=self.max_step or None)
+        from ..coupling.weak.native import NativeUnit
+        from ..solvers.base import SolverOptions
+        self._unit = NativeUnit(self._sub.name, [self._sub], method=self.method,
+                                options=SolverOptions(rtol=self.rtol, atol=self.atol,
+                                                      max_step=self.max_step or None))
         self._unit.setup(self._t)
-        self._unit.x = self._x.copy()
         self._v_valid = False
+
+    def _state_values(self):
+        return self._unit.state if self._unit is not None else self._x
+
+    def _time(self):
+        return self._unit.time if self._unit is not None else self._t
 
     def do_step(self, current_time, step_size):
         from pythonfmu.enums import Fmi2Status
         from ..errors import EvcosimError
+        u = self._unit
         try:
-            self._unit.set_inputs(current_time, self._u[:, None])
-            self._unit.do_step(current_time, step_size)
+            u.set_inputs(current_time, self._u[:, None])
+            u.do_step(current_time, step_size)
         except EvcosimError as exc:
             self.log(str(exc), Fmi2Status.error)
             return False
         finally:
             self._v_valid = False
+        if u.event:
+            name, message, t = u.event
+            self.log(f"{self._sub.name}: stop event {name} at t = {t:.9g} s: {message}", Fmi2Status.error)
+            return False
+        if u.failed:
+            self.log(f"{self._sub.name}: integrator failed in [{current_time:.9g}, "
+                     f"{current_time + step_size:.9g}] s: {u.failed}", Fmi2Status.error)
+            return False
         return True
 
     def _get_fmu_state(self):
-        return {"t": float(self._time()), "x": [float(v) for v in self._state_values()],
-                "u": [float(v) for v in self._u],
-                "solver": [self.rtol, self.atol, self.max_step, self.method]}
+        settings = [self.rtol, self.atol, self.max_step, self.method]
+        if self._unit is None:
+            return {"init": True, "t": float(self._t), "x": [float(v) for v in self._x],
+                    "u": [float(v) for v in self._u], "solver": settings}
+        t, y, coeffs, T = self._unit.get_state()
+        return {"init": False, "t": float(t), "x": [float(v) for v in y], "u": [float(v) for v in self._u],
+                "coeffs": np.asarray(coeffs, float).tolist(), "T": float(T), "solver": settings}
 
     def _set_fmu_state(self, state):
         self.rtol, self.atol, self.max_step, self.method = state["solver"]
         self._u = np.array(state["u"], dtype=float)
-        x = np.array(state["x"], dtype=float)
-        if self._unit is None:
-            self._t, self._x = float(state["t"]), x
+        if state["init"] or self._unit is None:
+            self._t, self._x = float(state["t"]), np.array(state["x"], dtype=float)
         else:
-            self._unit.t, self._unit.x = float(state["t"]), x
+            self._unit.set_state((float(state["t"]), np.array(state["x"], dtype=float),
+                                  np.array(state["coeffs"], dtype=float).reshape(self._sub.n_u, -1),
+                                  float(state["T"])))
         self._v_valid = False
 
     # --- model description ------------------------------------------------------

@@ -11,7 +11,8 @@ external FMU can replace an evcosim subsystem:
   FMU declares ``canInterpolateInputs`` (and ``maxOutputDerivativeOrder``), the
   derivatives ``j! c_ij`` through ``fmi2SetRealInputDerivatives``;
 * ``do_step(T, H)``: ``fmi2DoStep(T, H, noSetFMUStatePriorToCurrentPoint)``;
-  a status other than OK/warning is an :class:`~evcosim.errors.ModelError`;
+  a status other than OK/warning sets ``failed`` (the reason, with the FMU's
+  last log message), which ends the master's run with its partial results;
 * ``get_outputs()``: ``fmi2GetReal`` of the outputs;
 * ``get_state()`` / ``set_state()``: ``fmi2GetFMUstate`` / ``fmi2SetFMUstate``
   when the FMU declares ``canGetAndSetFMUstate`` (``can_rollback``); saved
@@ -75,6 +76,8 @@ class FmuUnit:
         self._states = []
         self.log: list = []           # (fmi2Status, message) from the FMU's logger
         self.t = 0.0
+        self.event = None             # FMUs report no stop events of their own
+        self.failed = ""              # why the last fmi2DoStep failed, "" if it did not
 
     def _feedthrough(self, md):
         pairs = []
@@ -147,6 +150,7 @@ class FmuUnit:
         f.exitInitializationMode()
         self._initialised = True
         self.t = float(t0)
+        self.failed = ""
 
     def set_inputs(self, T: float, coeffs) -> None:
         if not self._vr_in:
@@ -165,9 +169,15 @@ class FmuUnit:
         try:
             self._fmu.doStep(currentCommunicationPoint=float(T), communicationStepSize=float(H))
         except FMICallException as exc:
-            raise ModelError(f"FMU {self.name!r}: fmi2DoStep({T:.6g}, {H:.6g}) failed ({exc})"
-                             + (f": {self._last_messages(1)}" if self.log else "")) from None
+            self.failed = (f"fmi2DoStep({T:.9g}, {H:.6g}) failed ({exc})"
+                           + (f": {self._last_messages(1)}" if self.log else ""))
+            return
         self.t = float(T) + float(H)
+
+    @property
+    def time(self) -> float:
+        """The FMU's current communication point [s]."""
+        return self.t
 
     def get_outputs(self) -> np.ndarray:
         if not self._vr_out:
@@ -187,6 +197,7 @@ class FmuUnit:
         t, s = state
         self._fmu.setFMUstate(s)
         self.t = float(t)
+        self.failed = ""
 
     def get(self, names) -> np.ndarray:
         """Real values of any variables by name (states, locals, parameters)."""
