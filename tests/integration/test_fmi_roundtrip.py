@@ -204,3 +204,36 @@ native = "driver"
     conn.write_text(conn.read_text().replace('step_s', 'stepsize'))
     assert main(["cosim", str(conn)]) == 2
     assert "stepsize" in capsys.readouterr().err
+
+
+def test_fmus_load_in_a_fresh_process(fmus, tmp_path):
+    """The slave comes from the FMU's own resources (not from the exporting process)."""
+    import subprocess
+    import sys
+    conn = tmp_path / "fresh.toml"
+    conn.write_text(f'''
+connections = ["vehicle.omega_axle -> powertrain.omega_axle", "powertrain.T_axle -> vehicle.T_axle",
+  "powertrain.T_brake_front -> vehicle.T_brake_front", "powertrain.T_brake_rear -> vehicle.T_brake_rear",
+  "driver.gas -> powertrain.gas", "driver.brake -> powertrain.brake"]
+
+[cosim]
+scheme = "iterated"
+step_s = {H}
+t_end_s = 0.5
+output = "fresh.csv"
+
+[units.powertrain]
+fmu = "{fmus['powertrain']}"
+
+[units.vehicle]
+fmu = "{fmus['car']}"
+
+[units.driver]
+native = "driver"
+''')
+    run = subprocess.run([sys.executable, "-m", "evcosim.cli", "cosim", str(conn)], capture_output=True,
+                         text=True, timeout=120)
+    assert run.returncode == 0, run.stderr
+    assert "co-simulation iterated" in run.stdout
+    data = np.loadtxt(tmp_path / "fresh.csv", delimiter=",", skiprows=1)
+    assert data.shape[0] == 51 and np.all(np.isfinite(data))
