@@ -72,6 +72,33 @@ def hold_namespace(ns: dict) -> None:
     _HELD_NAMESPACES.append(ns)
 
 
+def _encode(obj):
+    """A state record as JSON values (arrays and tuples tagged; floats exact)."""
+    if isinstance(obj, np.ndarray):
+        return {"__ndarray__": obj.tolist(), "dtype": str(obj.dtype)}
+    if isinstance(obj, tuple):
+        return {"__tuple__": [_encode(v) for v in obj]}
+    if isinstance(obj, list):
+        return [_encode(v) for v in obj]
+    if isinstance(obj, dict):
+        return {k: _encode(v) for k, v in obj.items()}
+    if isinstance(obj, np.generic):
+        return obj.item()
+    return obj
+
+
+def _decode(obj):
+    if isinstance(obj, dict):
+        if "__ndarray__" in obj:
+            return np.array(obj["__ndarray__"], dtype=obj["dtype"])
+        if "__tuple__" in obj:
+            return tuple(_decode(v) for v in obj["__tuple__"])
+        return {k: _decode(v) for k, v in obj.items()}
+    if isinstance(obj, list):
+        return [_decode(v) for v in obj]
+    return obj
+
+
 def fingerprint(sub) -> str:
     """Hash of what defines a subsystem instance: names, parameters, initial state."""
     h = hashlib.sha256()
@@ -223,24 +250,29 @@ class EvcosimSlaveMixin:
         return True
 
     def _get_fmu_state(self):
-        settings = [self.rtol, self.atol, self.max_step, self.method]
-        if self._unit is None:
-            return {"init": True, "t": float(self._t), "x": [float(v) for v in self._x],
-                    "u": [float(v) for v in self._u], "solver": settings}
-        t, y, coeffs, T = self._unit.get_state()
-        return {"init": False, "t": float(t), "x": [float(v) for v in y], "u": [float(v) for v in self._u],
-                "coeffs": np.asarray(coeffs, float).tolist(), "T": float(T), "solver": settings}
+        # the unit's own state record (copies), whatever its layout; made JSON-able only
+        # when the importer serialises it
+        return {"t": float(self._time()), "x": [float(v) for v in self._state_values()],
+                "u": [float(v) for v in self._u],
+                "solver": [self.rtol, self.atol, self.max_step, self.method],
+                "unit": None if self._unit is None else self._unit.get_state()}
 
     def _set_fmu_state(self, state):
         self.rtol, self.atol, self.max_step, self.method = state["solver"]
         self._u = np.array(state["u"], dtype=float)
-        if state["init"] or self._unit is None:
+        if state["unit"] is None or self._unit is None:
             self._t, self._x = float(state["t"]), np.array(state["x"], dtype=float)
         else:
-            self._unit.set_state((float(state["t"]), np.array(state["x"], dtype=float),
-                                  np.array(state["coeffs"], dtype=float).reshape(self._sub.n_u, -1),
-                                  float(state["T"])))
+            self._unit.set_state(state["unit"])
         self._v_valid = False
+
+    @staticmethod
+    def _fmu_state_to_bytes(state) -> bytes:
+        return json.dumps(_encode(state)).encode("utf-8")
+
+    @staticmethod
+    def _fmu_state_from_bytes(data: bytes):
+        return _decode(json.loads(data.decode("utf-8")))
 
     # --- model description ------------------------------------------------------
     def to_xml(self, model_options=dict()) -> Element:
