@@ -13,13 +13,11 @@ import time
 
 import numpy as np
 
-
 from .results.record import Result, build_columns, summarise
 from .scenarios.build import Model, build_model
 from .scenarios.loader import Scenario
 from .solvers.base import SolverOptions
 from .solvers.registry import get_solver
-
 
 AUDIT_WARNING = 1e-3   # relative energy-audit residual above which a run is flagged
 
