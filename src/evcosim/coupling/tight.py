@@ -235,10 +235,16 @@ class Assembly:
               "        outputs(ts[i], ys[i], p, out[i])",
               "",
               "@njit(cache=True)",
-              "def rhs_series(ts, ys, p, out):",
+              "def series(ts, ys, p, out, dout):",
+              "    # rhs leaves every subsystem's outputs in the scratch area: one pass",
               "    for i in range(ts.size):",
-              "        rhs(ts[i], ys[i], p, out[i])",
-              ""]
+              "        rhs(ts[i], ys[i], p, dout[i])"]
+        for s_ in self.subsystems:
+            if s_.n_v:
+                a, b = self.v_slices[s_.name]
+                va, _ = self.v_scratch[s_.name]
+                L.append(f"        out[i, {a}:{b}] = p[{va}:{va + s_.n_v}]")
+        L.append("")
         return "\n".join(L)
 
     def module(self) -> ModuleType:
@@ -274,12 +280,13 @@ class Assembly:
                           event_messages=tuple(self.event_messages),
                           atol=self.atol, state_names=self.state_names, project=project)
 
-    def rhs_series(self, t: np.ndarray, y: np.ndarray, p=None) -> np.ndarray:
-        """dy/dt at each row of (t, y): shape (m, n_x)."""
-        out = np.zeros((t.size, self.n_x))
-        self.module().rhs_series(np.ascontiguousarray(t, float), np.ascontiguousarray(y, float),
-                                 self.params if p is None else p, out)
-        return out
+    def series(self, t: np.ndarray, y: np.ndarray, p=None) -> tuple[np.ndarray, np.ndarray]:
+        """Stacked outputs (m, n_v) and dy/dt (m, n_x) at each row of (t, y), in one pass."""
+        out = np.zeros((t.size, max(self.n_v, 1)))
+        dout = np.zeros((t.size, self.n_x))
+        p = (self.params if p is None else p).copy()
+        self.module().series(np.ascontiguousarray(t, float), np.ascontiguousarray(y, float), p, out, dout)
+        return out[:, :self.n_v], dout
 
     def output_series(self, t: np.ndarray, y: np.ndarray, p=None) -> np.ndarray:
         """Stacked outputs at each row of (t, y): shape (m, n_v)."""

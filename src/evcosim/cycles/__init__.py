@@ -19,6 +19,7 @@ from ..errors import ConfigError
 HERE = Path(__file__).resolve().parent
 BUILT_IN = {"udds": "udds.csv", "hwfet": "hwfet.csv", "us06": "us06.csv", "wltc3b": "wltc3b.csv",
             "nedc": "nedc.csv"}
+_PARSED: dict = {}   # (path, mtime, size) -> (t, v) of files already read
 SPEED_COLUMNS = {"speed_mps": 1.0, "speed_kmh": 1.0 / 3.6, "speed_mph": 0.44704}
 
 
@@ -47,6 +48,11 @@ def load_cycle(name_or_path: str, *, key: str = "driver.cycle", origin: str | No
             raise ConfigError(f"no built-in cycle and no file named {name_or_path!r}", key=key, source=origin,
                               allowed=", ".join(BUILT_IN) + " or a CSV file path")
     src = str(path)
+    st = path.stat()
+    key = (str(path.resolve()), st.st_mtime_ns, st.st_size)
+    if key in _PARSED:          # parsed and checked before, file unchanged
+        t, v = _PARSED[key]
+        return Cycle(name=name, t=t.copy(), v=v.copy(), source=src)
     with open(path, newline="") as fh:
         rows = list(csv.reader(fh))
     if not rows:
@@ -76,4 +82,5 @@ def load_cycle(name_or_path: str, *, key: str = "driver.cycle", origin: str | No
         v.append(vi)
     if len(t) < 2:
         raise ConfigError("a cycle needs at least two rows", source=src)
+    _PARSED[key] = (np.asarray(t), np.asarray(v))
     return Cycle(name=name, t=np.asarray(t), v=np.asarray(v), source=src)

@@ -79,7 +79,7 @@ def build_columns(model, sol: SolveResult):
     """(columns, units) from the solver's states at the output times."""
     asm = model.assembly
     y = sol.y
-    v = asm.output_series(sol.t, y)
+    v, dy = asm.series(sol.t, y)
     cols, units = {}, {}
     for j, n in enumerate(asm.state_names):
         cols[n] = y[:, j]
@@ -91,7 +91,6 @@ def build_columns(model, sol: SolveResult):
         units[n] = asm.units.get(n, "")
     veh = model.roles["vehicle"]
     if y.shape[0] and f"{veh}.V" in asm.state_names:
-        dy = asm.rhs_series(sol.t, y)
         cols[f"{veh}.a_x"] = dy[:, asm.state_names.index(f"{veh}.V")]
         units[f"{veh}.a_x"] = "m/s^2"
     return cols, units, v
