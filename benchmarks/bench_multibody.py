@@ -8,7 +8,7 @@ evaluation of the compiled right-hand side
 * in a compiled loop (how the suite's compiled integrators call it), and
 * called from Python (how SciPy's integrators call it: dispatch overhead included),
 
-best of several repetitions, in CPU time of the process. The JIT compile time is measured in a fresh
+median and best of 7 batches, in CPU time of the process. The JIT compile time is measured in a fresh
 subprocess with an empty numba cache (cold) and again with the cache filled (warm),
 as wall and CPU time of that subprocess.
 Not a test: the numbers depend on the machine and its load.
@@ -26,6 +26,9 @@ import numpy as np
 from numba import njit
 
 from evcosim.multibody import MultibodySystem
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from _machine import machine  # noqa: E402
 from evcosim.multibody.dynamics import free_rhs
 
 
@@ -46,15 +49,15 @@ def _cases():
             ("car-like rig: floating chassis, 4 corners of 2 dof, 8 loops", ex.car_rig())]
 
 
-def _best(fn, reps=7, n=2000):
-    """Best of ``reps`` batches of ``n`` calls, in CPU time of this process (so that
-    other jobs sharing the machine inflate the figures less than wall time would)."""
-    best = np.inf
+def _timed(fn, reps=7, n=2000):
+    """(median, best) over ``reps`` batches of ``n`` calls, µs per call, in CPU time of
+    this process (other jobs sharing the machine inflate it less than wall time)."""
+    per = []
     for _ in range(reps):
         t0 = time.process_time()
         fn(n)
-        best = min(best, (time.process_time() - t0) / n)
-    return best * 1e6
+        per.append((time.process_time() - t0) / n * 1e6)
+    return float(np.median(per)), float(np.min(per))
 
 
 _COLD = """
@@ -90,17 +93,18 @@ def main(argv=None):
         y, p = s.y0.copy(), s.p
         dy = np.empty(y.size)
         _loop(1, y, p, dy)
-        us_loop = _best(lambda n: _loop(n, y, p, dy))
+        us_loop = _timed(lambda n: _loop(n, y, p, dy))
 
         def py(n):
             for _ in range(n):
                 free_rhs(0.0, y, p, dy)
-        us_py = _best(py)
+        us_py = _timed(py)
         rows.append((label, s.nz, s.ni, s.nm, us_loop, us_py))
-    print("| mechanism | z | ż_i | Φ rows | µs / rhs (compiled loop) | µs / rhs (Python call) |")
+    print(f"machine: {machine()}\n")
+    print("| mechanism | z | ż_i | Φ rows | µs / rhs, compiled loop: median (best) | Python call: median (best) |")
     print("|---|---:|---:|---:|---:|---:|")
     for r in rows:
-        print(f"| {r[0]} | {r[1]} | {r[2]} | {r[3]} | {r[4]:.2f} | {r[5]:.2f} |")
+        print(f"| {r[0]} | {r[1]} | {r[2]} | {r[3]} | {r[4][0]:.2f} ({r[4][1]:.2f}) | {r[5][0]:.2f} ({r[5][1]:.2f}) |")
     if "--no-cold" not in argv:
         (cold, cold_cpu), (warm, warm_cpu) = _compile_times()
         print(f"\nJIT compile of the engine (import, car-like rig build, rhs, derivatives, outputs): "
