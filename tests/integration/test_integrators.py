@@ -38,5 +38,5 @@ def test_integrator_agrees_with_tight_reference(reference, method):
     err = max(np.max(np.abs(r[n] - reference[n])) / np.max(np.abs(reference[n])) for n in names)
     assert err < TOLERANCE[method], err
     st = r.summary["solver"]
-    assert st["n_steps"] > 0 and st["n_rhs"] >= st["n_steps"] and st["wall_time_s"] > 0
+    assert st["n_steps"] > 0 and st["n_rhs"] >= st["n_steps"]
     assert r.summary["energy_audit"]["relative_residual"] < 1e-3

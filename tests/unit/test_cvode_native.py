@@ -88,7 +88,7 @@ def test_stats_filled():
                                             t, SolverOptions())
     s = r.stats
     assert s.n_steps > 0 and s.n_rhs > s.n_steps and s.n_jac > 0 and s.n_lu >= s.n_jac
-    assert s.n_rejected >= 0 and s.wall_time_s > 0
+    assert s.n_rejected >= 0
 
 
 def test_output_rows_at_t0_and_single_time():

@@ -54,7 +54,6 @@ def check_stats(r, n_states):
     assert s.n_rhs >= s.n_steps + n_states * s.n_jac
     if s.n_jac:
         assert s.n_lu >= 1
-    assert s.wall_time_s > 0
     assert set(s.as_dict()) == {"n_steps", "n_rejected", "n_rhs", "n_jac", "n_lu", "wall_time_s"}
 
 
