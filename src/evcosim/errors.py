@@ -25,12 +25,17 @@ class ConfigError(EvcosimError):
     def __init__(self, message: str, *, key: str | None = None, source: str | None = None,
                  line: int | None = None, allowed: str | None = None):
         self.key, self.source, self.line, self.allowed = key, source, line, allowed
+        self.detail = message
         where = ""
         if source:
             where = f"{source}:{line}: " if line else f"{source}: "
         what = f"{key}: " if key else ""
         tail = f" (allowed: {allowed})" if allowed else ""
         super().__init__(f"{where}{what}{message}{tail}")
+
+    def located(self, source: str | None, line: int | None) -> "ConfigError":
+        """The same error, placed in ``source`` at ``line``."""
+        return ConfigError(self.detail, key=self.key, source=source, line=line, allowed=self.allowed)
 
 
 class ModelError(EvcosimError):

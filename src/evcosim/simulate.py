@@ -23,8 +23,10 @@ AUDIT_WARNING = 1e-3   # relative energy-audit residual above which a run is fla
 
 
 def solver_options(cfg: dict, input_spacing: float = float("inf")) -> SolverOptions:
-    """Options from the [solver] section; the largest step defaults to the spacing
-    of the driver's input table (see :func:`evcosim.scenarios.build.build_model`)."""
+    """Options from the [solver] section; the largest step defaults to the shortest
+    interval of the driver's input table (``Model.input_spacing``): an adaptive step
+    must not stride over a pedal change or a cycle's short hill while everything is
+    at rest, where it would see zero rates at both ends."""
     s = cfg["solver"]
     max_step = s["max_step_s"] or (input_spacing if np.isfinite(input_spacing) else None)
     return SolverOptions(rtol=s["rtol"], atol=s["atol"], h=s["h_s"] or None,

@@ -230,11 +230,6 @@ class Assembly:
                 L += B + [f"    _e{k}(t, y[{a}:{b}], u{k}, p[{pa}:{pb}], g[{ea}:{eb}])"]
         L += ["    return", "",
               "@njit(cache=True)",
-              "def outputs_series(ts, ys, p, out):",
-              "    for i in range(ts.size):",
-              "        outputs(ts[i], ys[i], p, out[i])",
-              "",
-              "@njit(cache=True)",
               "def series(ts, ys, p, out, dout):",
               "    # rhs leaves every subsystem's outputs in the scratch area: one pass",
               "    for i in range(ts.size):",
@@ -287,13 +282,6 @@ class Assembly:
         p = (self.params if p is None else p).copy()
         self.module().series(np.ascontiguousarray(t, float), np.ascontiguousarray(y, float), p, out, dout)
         return out[:, :self.n_v], dout
-
-    def output_series(self, t: np.ndarray, y: np.ndarray, p=None) -> np.ndarray:
-        """Stacked outputs at each row of (t, y): shape (m, n_v)."""
-        out = np.zeros((t.size, max(self.n_v, 1)))
-        self.module().outputs_series(np.ascontiguousarray(t, float), np.ascontiguousarray(y, float),
-                                     self.params if p is None else p, out)
-        return out[:, :self.n_v]
 
 
 def _module_of(fn) -> str:

@@ -73,6 +73,6 @@ def schedule_rows(cfg: dict, source=None) -> np.ndarray:
     return arr
 
 
-def build(cfg: dict, source=None, name: str = "driver"):
-    rows = schedule_rows(cfg, source)
+def build(rows: np.ndarray, name: str = "driver"):
+    """The table source of checked rows [t, gas, brake] (see :func:`schedule_rows`)."""
     return table_source(name, rows[:, 0], rows[:, 1:], ("gas", "brake"), units=dict(gas="-", brake="-"))

@@ -33,10 +33,15 @@ class Model:
     event_actions: dict              # "sub.event" -> "stop" | "error"
     cycle: Cycle | None = None
     roles: dict = field(default_factory=dict)   # role -> subsystem name ("vehicle", "driver", ...)
-    input_spacing: float = float("inf")          # shortest interval of the driver's time table [s]
+    input_knots: np.ndarray = field(default_factory=lambda: np.zeros(1))  # driver's table times [s]
+
+    @property
+    def input_spacing(self) -> float:
+        """Shortest interval of the driver's time table [s] (inf for a single row)."""
+        return float(np.min(np.diff(self.input_knots))) if self.input_knots.size > 1 else float("inf")
 
 
-def _vehicle_longitudinal(cfg, pt_meta):
+def _vehicle_longitudinal(cfg):
     ig = cfg["transmission"]["ratio"]
     sub = longitudinal.build(cfg["vehicle"], driveline_inertia=cfg["motor"]["J_kgm2"] * ig ** 2)
     conns = [("vehicle.omega_axle", "powertrain.omega_axle"), ("powertrain.T_axle", "vehicle.T_axle"),
@@ -46,7 +51,7 @@ def _vehicle_longitudinal(cfg, pt_meta):
         sub.meta["J_driven_axle_kgm2"] / cfg["vehicle"]["wheel_radius_m"] ** 2
 
 
-def _vehicle_bench(cfg, pt_meta):
+def _vehicle_bench(cfg):
     sub = bench.build(cfg["bench"], motor_inertia=cfg["motor"]["J_kgm2"], ratio=cfg["transmission"]["ratio"],
                       efficiency=cfg["transmission"]["efficiency"])
     conns = [("bench.omega_axle", "powertrain.omega_axle"), ("powertrain.T_axle", "bench.T_axle")]
@@ -60,8 +65,9 @@ VEHICLE_MODELS = {
 
 
 def _driver_pedals(cfg, sc, vehicle_name, m_eq):
-    sub = pedal_schedule.build(cfg["pedals"], source=sc.source)
-    return sub, [("driver.gas", "powertrain.gas"), ("driver.brake", "powertrain.brake")], None
+    rows = pedal_schedule.schedule_rows(cfg["pedals"], sc.source)
+    sub = pedal_schedule.build(rows)
+    return sub, [("driver.gas", "powertrain.gas"), ("driver.brake", "powertrain.brake")], None, rows[:, 0]
 
 
 def _driver_cycle(cfg, sc, vehicle_name, m_eq):
@@ -69,10 +75,11 @@ def _driver_cycle(cfg, sc, vehicle_name, m_eq):
     src, line = sc.locate("driver.cycle")
     cyc = load_cycle(d["cycle"], origin=f"{src}:{line}" if line else src)
     vehicle_cfg = cfg.get("vehicle") or cfg["bench"]
-    sub = cycle_tracker.build(d, cyc.t - cyc.t[0], cyc.v, m_eq=m_eq, vehicle=vehicle_cfg)
+    knots = cyc.t - cyc.t[0]
+    sub = cycle_tracker.build(d, knots, cyc.v, m_eq=m_eq, vehicle=vehicle_cfg)
     conns = [("driver.gas", "powertrain.gas"), ("driver.brake", "powertrain.brake"),
              (f"{vehicle_name}.V", "driver.V")]
-    return sub, conns, cyc
+    return sub, conns, cyc, knots
 
 
 DRIVERS = {
@@ -118,15 +125,14 @@ def build_model(sc: Scenario | str, overrides: list[str] | None = None) -> Model
             apply_override(sc, o)
     cfg = resolve(sc)
     top = cfg["scenario"]
-    vsub, vconns, r_wheel, m_eq = VEHICLE_MODELS[top["vehicle_model"]][1](cfg, None)
+    vsub, vconns, r_wheel, m_eq = VEHICLE_MODELS[top["vehicle_model"]][1](cfg)
     try:
         pt = powertrain.build(cfg, wheel_radius=r_wheel)
     except ConfigError as exc:
         if exc.key and not exc.source:
-            exc = ConfigError(str(exc).split(": ", 1)[-1], key=exc.key, source=sc.locate(exc.key)[0],
-                              line=sc.locate(exc.key)[1])
-        raise exc from None
-    dsub, dconns, cyc = DRIVERS[top["driver"]][1](cfg, sc, vsub.name, m_eq)
+            raise exc.located(*sc.locate(exc.key)) from None
+        raise
+    dsub, dconns, cyc, knots = DRIVERS[top["driver"]][1](cfg, sc, vsub.name, m_eq)
     asm = Assembly([vsub, pt, dsub], vconns + dconns)
     t_end = top["t_end_s"]
     if t_end == 0.0:
@@ -138,15 +144,10 @@ def build_model(sc: Scenario | str, overrides: list[str] | None = None) -> Model
     n = int(round(t_end / top["output_step_s"]))
     t_eval = np.linspace(0.0, t_end, n + 1) if abs(n * top["output_step_s"] - t_end) < 1e-9 * t_end \
         else np.append(np.arange(0.0, t_end, top["output_step_s"]), t_end)
-    # an adaptive step must not stride over a pedal change or a cycle's short hill
-    # while everything is at rest (it would see zero rates at both ends): the
-    # default largest step is the shortest interval of the driver's time table
-    table_t = cyc.t if cyc is not None else dsub.params[2:2 + int(dsub.params[0])]
-    spacing = float(np.min(np.diff(table_t))) if len(table_t) > 1 else float("inf")
     actions = {}
     for s in asm.subsystems:
         for ev, act in s.meta.get("event_actions", {}).items():
             actions[f"{s.name}.{ev}"] = act
     return Model(scenario=sc, config=cfg, assembly=asm, t_end=t_end, t_eval=t_eval, event_actions=actions,
                  cycle=cyc, roles=dict(vehicle=vsub.name, powertrain=pt.name, driver=dsub.name),
-                 input_spacing=spacing)
+                 input_knots=np.asarray(knots, float))

@@ -77,10 +77,7 @@ def build_units(model, options: SolverOptions, method: str):
 def driver_breakpoints(model) -> np.ndarray:
     """Knot times [s] of the driver's input table (pedal schedule or cycle), where
     the pedals, and so the torques, have kinks."""
-    if model.cycle is not None:
-        return np.asarray(model.cycle.t - model.cycle.t[0], float)
-    d = model.assembly.by_name[model.roles["driver"]].params
-    return np.asarray(d[2:2 + int(d[0])], float)
+    return model.input_knots
 
 
 def run_weak(model, method: str, options: SolverOptions):
