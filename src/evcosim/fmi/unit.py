@@ -40,7 +40,7 @@ class FmuUnit:
 
     def __init__(self, path, name: str | None = None, start_values: dict | None = None,
                  inputs=None, outputs=None):
-        from fmpy import extract, read_model_description
+        from fmpy import read_model_description
         self.path = Path(path)
         if not self.path.exists():
             raise ModelError(f"no FMU file {str(self.path)!r}")

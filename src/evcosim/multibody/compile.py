@@ -172,7 +172,6 @@ def compile_model(model: Model, baumgarte_alpha: float = 0.0, work_state: bool =
     """Turn ``model`` into a :class:`CompiledModel` (partition not chosen yet: the
     PART table holds the identity; :class:`~evcosim.multibody.system.MultibodySystem`
     chooses it)."""
-    joint_of = {j.child: j for j in model.joints}
     children = {}
     for j in model.joints:
         children.setdefault(j.parent, []).append(j)

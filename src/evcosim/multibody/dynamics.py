@@ -48,14 +48,9 @@ from .compile import (BODY_W, H_ALPHA, H_BODY, H_GX, H_GY, H_GZ, H_JF, H_JS, H_N
                       H_W_T9, H_W_W, H_W_Z, H_W_ext, H_W_phi, H_W_piv, H_W_r, H_W_t1, H_W_t2,
                       H_W_zd, H_W_zdd, H_WR, H_WSIZE, JF_W, JS_W, NODEI_W, NODEM_W, OUT_PER_BODY,
                       PRISMATIC, SPR_W, WR_W)
-from .kinematics import (constraint_residual, factor_dependent, forward_positions,
+from .kinematics import (_o, constraint_residual, factor_dependent, forward_positions,
                          forward_velocities, kinematics, lu_solve, point_global, point_velocity,
                          velocity_transform)
-
-
-@njit(cache=True, inline="always")
-def _o(p, h):
-    return int(p[h])
 
 
 @njit(cache=True, inline="always")

@@ -183,7 +183,7 @@ class CompiledSolver:
         if code == EVENT:
             k = int(ist[6])
             name = problem.event_names[k]
-            msg = problem.event_messages[k] if k < len(problem.event_messages) else name
+            msg = problem.event_message(k)
             return finish(problem, t_eval, Y, n_out, "event", msg, name, t_r, y, h_last,
                           self.name, stats)
         reason = REASONS.get(code, f"status {code}")

@@ -68,6 +68,10 @@ class OdeProblem:
     def n_events(self) -> int:
         return len(self.event_names)
 
+    def event_message(self, k: int) -> str:
+        """The message of event ``k`` (its name when none was given)."""
+        return self.event_messages[k] if k < len(self.event_messages) else self.event_names[k]
+
     def f(self) -> Callable:
         """A Python callable ``f(t, y) -> dy`` (a new array each call), for SciPy."""
         rhs, p, n = self.rhs, self.p, self.n

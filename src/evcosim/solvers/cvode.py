@@ -182,8 +182,7 @@ class CvodeSolver:
             # rows exactly at the event time belong after it: drop them
             while n_out > n_pre and t_eval[n_out - 1] >= te:
                 n_out -= 1
-            msg = problem.event_messages[k] if k < len(problem.event_messages) else \
-                problem.event_names[k]
+            msg = problem.event_message(k)
             return finish(problem, t_eval, Y, n_out, "event", msg, problem.event_names[k], te, ye,
                           h_last, self.name, stats)
         if sol.success and n_out == m:

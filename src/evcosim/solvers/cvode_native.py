@@ -116,6 +116,7 @@ _PROTOS = {
     "SUNLinSolFree": (_int, [_vp]),
     "CVodeCreate": (_vp, [_int, _vp]),
     "CVodeInit": (_int, [_vp, _vp, _dbl, _vp]),
+    "CVodeReInit": (_int, [_vp, _dbl, _vp]),
     "CVodeSVtolerances": (_int, [_vp, _dbl, _vp]),
     "CVodeSetUserData": (_int, [_vp, _vp]),
     "CVodeSetLinearSolver": (_int, [_vp, _vp, _vp]),
@@ -478,7 +479,7 @@ class NativeCvodeSolver:
             while n_out > n_pre and t_eval[n_out - 1] >= t_r:  # rows at the event come after it
                 n_out -= 1
             name = problem.event_names[root]
-            msg = problem.event_messages[root] if root < len(problem.event_messages) else name
+            msg = problem.event_message(root)
             return finish(problem, t_eval, Y, n_out, "event", msg, name, t_r, y_r, h_last,
                           self.name, stats)
         if flag >= 0:

@@ -226,7 +226,7 @@ class ScipySolver:
                         i_out = j
                         ye = solver.y.copy() if te >= t1 else sol(te)
                         name = problem.event_names[k]
-                        msg = problem.event_messages[k] if k < len(problem.event_messages) else name
+                        msg = problem.event_message(k)
                         return done("event", msg, name, t_r=te, y_r=ye, h_last=h_last,
                                     solver=solver)
                 g_prev = g1

@@ -35,8 +35,6 @@ Two implementations:
 from __future__ import annotations
 
 import ctypes
-import glob
-import os
 
 import numpy as np
 
@@ -45,26 +43,7 @@ from .base import OdeProblem, SolverOptions, SolverStats
 
 OK, EVENT, FAILED = 0, 1, -1
 
-_vp, _dbl = ctypes.c_void_p, ctypes.c_double
-
-
-def _cvode_reinit():
-    """``CVodeReInit`` from the CVODE library that :mod:`.cvode_native` loaded."""
-    import importlib.util
-
-    spec = importlib.util.find_spec("sksundae")
-    pkg = os.path.dirname(spec.origin)
-    roots = [os.path.join(os.path.dirname(pkg), "scikit_sundae.libs"), pkg]
-    for r in roots:
-        for path in sorted(glob.glob(os.path.join(r, "**", "libsundials_cvode[-.]*"), recursive=True)):
-            fn = getattr(ctypes.CDLL(path, mode=ctypes.RTLD_GLOBAL), "CVodeReInit", None)
-            if fn is not None:
-                fn.restype, fn.argtypes = ctypes.c_int, [_vp, _dbl, _vp]
-                return fn
-    raise ConfigError("CVodeReInit not found in the SUNDIALS libraries", key="solver")
-
-
-_REINIT = None
+_vp = ctypes.c_void_p
 
 
 class CvodeStepper:
@@ -80,19 +59,16 @@ class CvodeStepper:
 
     def __init__(self, problem: OdeProblem, options: SolverOptions | None = None,
                  method: str = "cvode-bdf"):
-        global _REINIT
         from . import cvode_native as cn
 
         options = options or SolverOptions()
         self.name = method
         self._S = S = cn.sundials()
-        if _REINIT is None:
-            _REINIT = _cvode_reinit()
         self._flag_text = cn.flag_text
         n = problem.n
         self.n = n
         self.ne = ne = problem.n_events if problem.events is not None else 0
-        self.event_names, self.event_messages = problem.event_names, problem.event_messages
+        self._problem = problem
         rhs_addr, ev_addr = cn.callbacks(problem.rhs, problem.events if ne else None)
         self._ud = np.concatenate([[n, problem.p.size, ne], problem.p]).astype(np.float64)
         self.p = self._ud[3:]
@@ -148,7 +124,7 @@ class CvodeStepper:
         acc = self._counts()  # CVodeReInit zeroes the counters: book them first
         for k in range(5):
             self._acc[k] += acc[k]
-        flag = _REINIT(self._mem, float(t), self._yv)
+        flag = self._S.CVodeReInit(self._mem, float(t), self._yv)
         if flag != 0:
             raise RuntimeError(f"CVodeReInit: {self._flag_text(flag)}")
         self.t = float(t)
@@ -197,8 +173,7 @@ class CvodeStepper:
         info = (ctypes.c_int * self.ne)()
         self._S.CVodeGetRootInfo(self._mem, info)
         self.event = next((k for k in range(self.ne) if info[k] != 0), 0)
-        self.message = (self.event_messages[self.event] if self.event < len(self.event_messages)
-                        else self.event_names[self.event])
+        self.message = self._problem.event_message(self.event)
         return EVENT
 
     def stats(self) -> SolverStats:

@@ -388,7 +388,6 @@ class Master:
 
     def _macro(self, T, H):
         """One macro step of the scheme; returns (samples, coeffs, iterations)."""
-        opts = self.options
         startup = self._startup and len(self._ht[self.order[0]]) - self._h0 <= self._k
         if self.scheme != "iterated" and not startup:
             out, coeffs = self._sweep(T, H, "jacobi" if self.scheme == "jacobi" else "gauss-seidel")

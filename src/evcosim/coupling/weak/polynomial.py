@@ -57,39 +57,13 @@ def input_source(name: str, names, max_order: int = 2, units=None) -> Subsystem:
                      outputs_fn=polynomial_outputs)
 
 
-def fit(s, values, order: int) -> np.ndarray:
-    """Coefficients (n_sig, order + 1) of the polynomial in ``s`` through samples
-    ``values`` (m, n_sig) at the increasing abscissae ``s`` (m,), in Newton's
-    divided-difference form: through the last ``order + 1`` samples when m is
-    small (extrapolation through the latest points), through ``order + 1`` evenly
+def fit_scalar(s, v, order: int) -> tuple:
+    """Coefficients (tuple, ascending powers) of the polynomial in ``s`` through
+    samples ``v`` at the increasing abscissae ``s`` (m Python floats each), in
+    Newton's divided-difference form: through the last ``order + 1`` samples when m
+    is small (extrapolation through the latest points), through ``order + 1`` evenly
     spread ones when there are more (interpolation over a step). The order is
     reduced to m - 1 when there are fewer samples."""
-    m = len(s)
-    k = min(order, m - 1)
-    if k == 0:
-        return np.asarray(values[-1], float)[:, None].copy()
-    if m == k + 1:
-        idx = range(m)
-    else:
-        idx = [round(j * (m - 1) / k) for j in range(k + 1)]
-    if k == 1:
-        i0, i1 = idx
-        s0, s1 = float(s[i0]), float(s[i1])
-        v0, v1 = np.asarray(values[i0], float), np.asarray(values[i1], float)
-        d = (v1 - v0) / (s1 - s0)
-        return np.stack([v1 - d * s1, d], axis=1)
-    i0, i1, i2 = idx
-    s0, s1, s2 = float(s[i0]), float(s[i1]), float(s[i2])
-    v0, v1, v2 = (np.asarray(values[i], float) for i in (i0, i1, i2))
-    d01 = (v1 - v0) / (s1 - s0)
-    d12 = (v2 - v1) / (s2 - s1)
-    d = (d12 - d01) / (s2 - s0)
-    return np.stack([v2 - d12 * s2 + d * s2 * s1, d12 - d * (s2 + s1), d], axis=1)
-
-
-def fit_scalar(s, v, order: int) -> tuple:
-    """:func:`fit` for one signal with Python floats (the master's hot path):
-    ``s``, ``v`` sequences of m floats; returns the coefficients as a tuple."""
     m = len(s)
     k = min(order, m - 1)
     if k == 0:
@@ -116,21 +90,3 @@ def value(c, s: float) -> float:
     for cj in reversed(c):
         acc = acc * s + cj
     return acc
-
-
-def evaluate(coeffs, s) -> np.ndarray:
-    """Values (n_sig,) of polynomials ``coeffs`` (n_sig, K) at ``s``."""
-    out = coeffs[:, -1].copy()
-    for j in range(coeffs.shape[1] - 2, -1, -1):
-        out = out * s + coeffs[:, j]
-    return out
-
-
-def shift(coeffs, d: float) -> np.ndarray:
-    """Coefficients of the same polynomials about ``s = d`` (Taylor shift)."""
-    c = np.array(coeffs, float)
-    K = c.shape[1]
-    for i in range(K):
-        for j in range(K - 2, i - 1, -1):
-            c[:, j] += d * c[:, j + 1]
-    return c
