@@ -77,6 +77,8 @@ COUPLING = Schema("coupling", [
           "(multirate)", kind="int", lo=1),
     Param("vehicle_rate", 1, "-", "communication steps of the vehicle unit per macro step", kind="int", lo=1),
     Param("parallel", False, "-", "step the units of a Jacobi step in parallel threads", kind="bool"),
+    Param("compiled", True, "-", "run a fixed-step master loop over CVODE units as compiled code "
+          "(false: the Python loop, same results)", kind="bool"),
     Param("breakpoints", True, "-", "communication points on the knots of the driver's time table, "
           "extrapolation restarted there", kind="bool"),
 ], doc="weak coupling (co-simulation) settings, used when scenario.coupling = 'weak'")

@@ -171,8 +171,7 @@ class _Sundials:
                 raise OSError(f"SUNDIALS function {name} not found")
             fn.restype, fn.argtypes = res, args
             setattr(self, name, fn)
-        self.addr = {k: ctypes.cast(getattr(self, k), _vp).value
-                     for k in ("CVode", "CVodeGetNumSteps", "CVodeSetMaxNumSteps")}
+        self.addr = {k: ctypes.cast(getattr(self, k), _vp).value for k in _PROTOS}
         self.data_offset = self._measure_data_offset()
 
     def _measure_data_offset(self) -> int:

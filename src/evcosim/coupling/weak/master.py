@@ -59,6 +59,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ...errors import ConfigError, EvcosimError, ModelError
+from . import compiled
 from .graph import algebraic_loops, gauss_seidel_order
 from .polynomial import fit_scalar, value
 
@@ -113,6 +114,9 @@ class WeakOptions:
     refresh_feedthrough : after each step, re-read the outputs of units with direct
         feedthrough with their inputs set to the sources' new values (consistent
         exchanged values; FMI allows setting inputs after doStep).
+    compiled : with a fixed macro step and native CVODE units, run the loop as one
+        compiled function (:mod:`.compiled`, the same arithmetic); False keeps it in
+        Python.
     breakpoints : times [s] where exchanged signals are known to be non-smooth
         (kinks of a driver's input table): a communication point is placed on
         each, and the extrapolation history restarts there (as at t0), so that
@@ -150,6 +154,7 @@ class WeakOptions:
     startup: str = "iterate"
     refresh_feedthrough: bool = True
     breakpoints: tuple = ()
+    compiled: bool = True
 
     def check(self):
         def bad(key, value, allowed):
@@ -266,10 +271,12 @@ class Master:
         self.inputs_of = {u.name: [l for l in self.links if l.tu == u.name] for u in self.units}
         self._K = {u.name: max([l.order for l in self.inputs_of[u.name]] + [0]) + 1 for u in self.units}
         self.rate = {u.name: int(opts.rates.get(u.name, 1)) for u in self.units}
-        interp = self.scheme in ("gauss-seidel", "iterated")
+        # samples inside the step are needed of a source only where its target
+        # interpolates: Gauss-Seidel targets stepped after it, every target when iterated
+        pos = {n: i for i, n in enumerate(order)}
         need = {u.name: 0 for u in self.units}
         for l in self.links:
-            if interp:
+            if self.scheme == "iterated" or (self.scheme == "gauss-seidel" and pos[l.su] < pos[l.tu]):
                 need[l.su] = max(need[l.su], max(l.order, 1))
         if opts.samples:
             need = {n: max(v, opts.samples) if v else 0 for n, v in need.items()}
@@ -309,7 +316,11 @@ class Master:
         links = self.inputs_of[unit.name]
         C = np.zeros((len(unit.inputs), self._K[unit.name]))
         for l in links:
-            ts, vs = fresh[l.su] if l.su in fresh else hist[l.su]
+            if l.su in fresh:
+                ts, vs = fresh[l.su]
+            else:  # extrapolation through the latest order + 1 points
+                ts, vs = hist[l.su]
+                ts, vs = ts[-(l.order + 1):], vs[-(l.order + 1):]
             c = fit_scalar([t - T for t in ts], [v[l.so] for v in vs], l.order)
             C[l.ti, :len(c)] = c
         if self.options.nepce:
@@ -501,6 +512,7 @@ class Master:
         err = 0.0
         for l in self.links:
             ts, vs = hist[l.su]
+            ts, vs = ts[-(l.order + 1):], vs[-(l.order + 1):]
             c = fit_scalar([t - T for t in ts], [v[l.so] for v in vs], l.order)
             actual = float(out[l.su][1][-1, l.so])
             w = self._atol(l.su, l.so) + self.options.rtol * max(self._scale.get((l.su, l.so), 0.0),
@@ -566,6 +578,10 @@ class Master:
         eps = 1e-12 * max(1.0, abs(t_end))
         at_min_warned = False
         H_want = H
+        if opts.adaptive == "off" and compiled.eligible(self):
+            n_macro, n_iter, max_it, h_used = compiled.run(self, t0, t_end, bps)
+            n_comm = n_macro
+            T = t_end  # nothing left for the Python loop
         while T < t_end - eps:
             while ib < len(bps) and bps[ib] <= T + eps:
                 if abs(bps[ib] - T) <= eps:  # on a breakpoint: the history restarts here

@@ -41,7 +41,7 @@ def weak_options(cfg: dict) -> WeakOptions:
                        inner=c["inner"], max_iterations=c["max_iterations"],
                        iteration_tol=c["iteration_tol"], nepce=c["nepce"],
                        rates={"powertrain": c["powertrain_rate"], "vehicle": c["vehicle_rate"]},
-                       parallel=c["parallel"])
+                       parallel=c["parallel"], compiled=c["compiled"])
 
 
 def build_units(model, options: SolverOptions, method: str):
