@@ -137,12 +137,12 @@ def _cvode(W, u, t_out):
 
 
 @njit(cache=True)
-def _do_step(W, u, T, H):
-    """NativeUnit.do_step; returns 0 or the CVODE flag that stopped it (root 2, < 0)."""
+def _begin(W, u, T):
+    """NativeUnit._begin: the pending restart, the polynomials being integrated."""
     if W.fl[u, PENDING]:
         if _reinit(W, u, T) != 0:
             W.iv[STATUS] = REINIT_FAILED
-            return -99
+            return
         W.fl[u, PENDING] = 0
     W.fl[u, STARTED] = 1
     Ku, nu = W.ui[u, K], W.ui[u, NU]
@@ -150,18 +150,22 @@ def _do_step(W, u, T, H):
         for j in range(Ku):
             W.stepped[u, i, j] = W.cur[u, i, j]
     W.ff[u, TSTEP] = _p(W, u)[W.ui[u, TAT]]
-    t_end = T + H
+
+
+@njit(cache=True)
+def _run_to(W, u, t_out, t_stop):
+    """NativeUnit._run_to; returns 0 or the CVODE flag that stopped it (root 2, < 0)."""
     rt = W.rt
     i = W.fl[u, RI]
-    tol = 1e-12 * max(1.0, abs(t_end))
-    while i < rt.size and rt[i] <= T + tol:
+    tol = 1e-12 * max(1.0, abs(t_out))
+    while i < rt.size and rt[i] <= W.ff[u, TRET] + tol:
         i += 1
     i1 = i
-    while i1 < rt.size and rt[i1] < t_end - tol:
+    while i1 < rt.size and rt[i1] < t_out - tol:
         i1 += 1
     mem = W.ui[u, MEM]
     if i1 > i:
-        ccall_i32(W.fa[F_SETSTOP], (mem, t_end))
+        ccall_i32(W.fa[F_SETSTOP], (mem, t_stop))
         while i < i1:
             flag = _cvode(W, u, rt[i])
             if flag < 0 or flag == 2:
@@ -170,11 +174,11 @@ def _do_step(W, u, T, H):
             _record(W, u, i)
             i += 1
     W.fl[u, RI] = i
-    ccall_i32(W.fa[F_SETSTOP], (mem, t_end))
-    flag = _cvode(W, u, t_end)
+    ccall_i32(W.fa[F_SETSTOP], (mem, t_stop))
+    flag = _cvode(W, u, t_out)
     if flag < 0 or flag == 2:
         return flag
-    if i < rt.size and abs(rt[i] - t_end) <= 1e3 * tol:
+    if i < rt.size and abs(rt[i] - t_out) <= 1e3 * tol:
         _record(W, u, i)
         W.fl[u, RI] = i + 1
     return 0
@@ -297,31 +301,30 @@ def _coeffs(W, u, T, H):
 
 @njit(cache=True)
 def _step_unit(W, u, T, H, n):
-    """Master._step_unit with the inputs in W.coef[u]: samples into st_t/st_v/ns."""
+    """Master._step_unit with the inputs in W.coef[u]: n samples after T into
+    st_t/st_v/ns."""
     _set_inputs(W, u, T, W.coef[u], W.coef.shape[2])
-    h = H / n
-    nh = W.iv[NH]
     W.st_t[u, 0] = T
-    W.st_v[u, 0, :] = W.hv[u, nh - 1, :]
-    m = 1
-    TH = T + H
-    for j in range(n):
-        t0 = T + j * h
-        flag = _do_step(W, u, t0, TH - t0 if j == n - 1 else h)
-        if W.iv[STATUS] == REINIT_FAILED:
-            W.ns[u] = m
-            return
+    W.st_v[u, 0, :] = W.hv[u, W.iv[NH] - 1, :]
+    W.ns[u] = 1
+    _begin(W, u, T)
+    if W.iv[STATUS] == REINIT_FAILED:
+        return
+    t_end = T + H
+    for j in range(1, n + 1):   # NativeUnit.sample_step
+        s = T + j * (H / n) if j < n else t_end
+        flag = _run_to(W, u, s, t_end)
+        m = W.ns[u]
         if flag != 0:
             W.fl[u, STOP] = flag
             W.iv[STOP_UNIT] = u
             W.st_t[u, m] = W.ff[u, TRET]
             _outputs(W, u, W.st_v[u, m])
-            m += 1
-            break
-        W.st_t[u, m] = TH if j == n - 1 else t0 + h
+            W.ns[u] = m + 1
+            return
+        W.st_t[u, m] = s
         _outputs(W, u, W.st_v[u, m])
-        m += 1
-    W.ns[u] = m
+        W.ns[u] = m + 1
 
 
 @njit(cache=True)

@@ -340,6 +340,11 @@ class Master:
         u = self.by_name[name]
         u.set_inputs(T, C)
         n = self.n_sub[name]
+        if hasattr(u, "sample_step"):  # one integration, interior samples interpolated
+            ts, vs = u.sample_step(T, H, n)
+            if getattr(u, "event", None) or getattr(u, "failed", ""):
+                self._stop = name
+            return np.array([T] + ts), np.array([self._last[name]] + vs)
         h = H / n
         ts = [T]
         vs = [self._last[name]]

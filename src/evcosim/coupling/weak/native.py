@@ -160,39 +160,67 @@ class NativeUnit:
         p[self._c0:self._c1] = new.ravel()
 
     def do_step(self, T: float, H: float) -> None:
-        st = self._stepper
+        self._begin(T)
+        self._run_to(T + H, T + H)
+
+    def sample_step(self, T: float, H: float, n: int):
+        """``do_step(T, H)`` with the outputs sampled at T + j H / n, j = 1 .. n:
+        one integration under a stop time at T + H, the interior samples read from
+        the integrator's interpolation (a communication step of a fast unit inside
+        the master's step, with the same input polynomials, is no reason to stop
+        the integrator). Returns (times, outputs), cut short at an event."""
+        self._begin(T)
+        t_end = T + H
+        ts, vs = [], []
+        for j in range(1, n + 1):
+            s = T + j * (H / n) if j < n else t_end
+            if not self._run_to(s, t_end):
+                ts.append(self._stepper.t)
+                vs.append(self.get_outputs())
+                break
+            ts.append(s)
+            vs.append(self.get_outputs())
+        return ts, vs
+
+    def _begin(self, T: float) -> None:
         if self._pending_jump:
-            st.reinit(T)
+            self._stepper.reinit(T)
             self._pending_jump = False
         self._started = True
         self._stepped = (self._coeffs, float(self._p[self._T_at]))
-        t_end = T + H
+
+    def _run_to(self, t_out: float, t_stop: float) -> bool:
+        """Integrate to ``t_out`` (never past ``t_stop``), recording the states at
+        the output times passed; False at an event or a failure."""
+        st = self._stepper
         rt = self.record_times
         i = self._ri
-        tol = 1e-12 * max(1.0, abs(t_end))
-        while i < rt.size and rt[i] <= T + tol:
+        tol = 1e-12 * max(1.0, abs(t_out))
+        while i < rt.size and rt[i] <= st.t + tol:
             i += 1
         i1 = i
-        while i1 < rt.size and rt[i1] < t_end - tol:  # output times strictly inside the step
+        while i1 < rt.size and rt[i1] < t_out - tol:  # output times before t_out
             i1 += 1
         if i1 > i:
             if hasattr(st, "advance_to_each"):  # one compiled loop through them
-                flag, i = st.advance_to_each(rt, i, i1, self.recorded, t_end)
+                flag, i = st.advance_to_each(rt, i, i1, self.recorded, t_stop)
                 if flag != 0:
                     self._ri = i
-                    self._flag(flag)
-                    return
+                    return self._flag(flag)
             else:
                 while i < i1:
-                    if not self._advance(rt[i], t_end):
+                    if not self._advance(rt[i], t_stop):
                         self._ri = i
-                        return
+                        return False
                     self.recorded[i] = st.y
                     i += 1
         self._ri = i
-        if self._advance(t_end, t_end) and i < rt.size and abs(rt[i] - t_end) <= 1e3 * tol:
+        if not self._advance(t_out, t_stop):
+            return False
+        if i < rt.size and abs(rt[i] - t_out) <= 1e3 * tol:
             self.recorded[i] = st.y
             self._ri = i + 1
+        return True
 
     def _advance(self, t_out, t_stop) -> bool:
         return self._flag(self._stepper.advance(t_out, t_stop))
