@@ -685,11 +685,11 @@ class Master:
             a = np.array(per)
             energy[name] = dict(per_step_J=a, total_J=float(a.sum()), abs_total_J=float(np.abs(a).sum()),
                                 pending_J=float(self._pending[name]))
-        h_used = np.array(h_used) if h_used else np.array([np.nan])
         stats = dict(macro_steps=n_macro, communication_points=n_comm, rejected_steps=n_rej,
                      iterations=n_iter, max_iterations_used=max_it,
                      nonconverged_steps=len(self._nonconverged),
-                     H_min_used_s=float(np.min(h_used)), H_max_used_s=float(np.max(h_used)))
+                     H_min_used_s=float(min(h_used)) if h_used else None,   # None: no step completed
+                     H_max_used_s=float(max(h_used)) if h_used else None)
         return WeakResult(t=np.array(self._ht[self.order[0]]),
                           outputs={n: np.array(v) for n, v in self._hv.items()},
                           status=status, message=message, event=event, stats=stats, energy=energy,

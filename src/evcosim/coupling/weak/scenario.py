@@ -130,7 +130,7 @@ def run_weak(model, method: str, options: SolverOptions):
         u.close()
     stats.wall_time_s = time.perf_counter() - wall0
     sol = SolveResult(t=t, y=Y, status=status, message=wr.message, event=event, t_reached=t_reached,
-                      h_last=float(wr.stats["H_max_used_s"]), solver=f"weak({units[0].method}, {units[1].method})",
+                      h_last=float(wr.stats["H_max_used_s"] or 0.0), solver=f"weak({units[0].method}, {units[1].method})",
                       stats=stats)
     veh, pt = model.roles["vehicle"], model.roles["powertrain"]
     bond_state = None

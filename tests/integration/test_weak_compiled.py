@@ -1,0 +1,94 @@
+"""The compiled master loop gives the Python loop's answer, bit for bit.
+
+Both run the same scheme with the same arithmetic in the same order, so every
+column, every coupling figure and every integrator count must be equal, across
+the schemes, orders, sequences, restart modes, multirate, NEPCE and stops.
+"""
+
+import numpy as np
+import pytest
+
+from evcosim.coupling.weak import compiled
+from evcosim.coupling.weak.master import Master
+from evcosim.simulate import simulate
+
+SHORT = ["scenario.t_end_s=16", "scenario.output_step_s=0.05", 'scenario.coupling="weak"']
+
+CASES = {
+    "gauss-seidel k=2": [],
+    "gauss-seidel k=1 auto": ["coupling.order=1", 'coupling.gs_order="auto"'],
+    "jacobi k=0": ['coupling.scheme="jacobi"', "coupling.order=0"],
+    "jacobi k=2 restart always": ['coupling.scheme="jacobi"', 'coupling.restart="always"'],
+    "iterated, gauss-seidel inner": ['coupling.scheme="iterated"', 'coupling.inner="gauss-seidel"',
+                                     "coupling.macro_step_s=0.1"],
+    "iterated, 1 iteration at most": ['coupling.scheme="iterated"', "coupling.max_iterations=1",
+                                       "coupling.iteration_tol=1e-12", "coupling.atol=1e-9",
+                                       "coupling.macro_step_s=0.1"],
+    "nepce": ["coupling.nepce=true", "coupling.order=0", "coupling.macro_step_s=0.05"],
+    "multirate, restart never": ["coupling.powertrain_rate=3", 'coupling.restart="never"',
+                                 "coupling.macro_step_s=0.1"],
+    "no breakpoints": ["coupling.breakpoints=false", "coupling.macro_step_s=0.12"],
+}
+
+
+def both(name, settings):
+    fast = simulate(name, settings + ["coupling.compiled=true"])
+    slow = simulate(name, settings + ["coupling.compiled=false"])
+    return fast, slow
+
+
+def assert_same(fast, slow):
+    assert fast.status == slow.status and fast.message == slow.message
+    assert np.array_equal(fast.t, slow.t)
+    for k in slow.columns:
+        assert np.array_equal(fast[k], slow[k], equal_nan=True), k
+    cf, cs = dict(fast.summary["coupling"]), dict(slow.summary["coupling"])
+    cf.pop("master_wall_time_s")
+    cs.pop("master_wall_time_s")
+    assert cf == cs
+
+
+@pytest.mark.parametrize("case", CASES)
+def test_compiled_loop_equals_the_python_loop(case):
+    fast, slow = both("pedal-cycle", SHORT + CASES[case])
+    assert_same(fast, slow)
+    if case.startswith("iterated, 1"):
+        assert fast.summary["coupling"]["nonconverged_steps"] > 0   # the warnings are booked too
+
+
+@pytest.mark.parametrize("settings", [
+    ["battery.soc0=0.001", "battery.soc_min=0.0", "battery.on_soc_limit=stop"],   # a stop event
+    ["motor.Ra_ohm=0.001", "motor.La_H=0.0005"],                                  # a physical limit
+])
+def test_compiled_loop_stops_where_the_python_loop_does(settings):
+    fast, slow = both("full-throttle", settings + ['scenario.coupling="weak"'])
+    assert fast.status in ("stopped", "error")
+    assert_same(fast, slow)
+
+
+def test_the_compiled_loop_serves_fixed_step_native_runs_only():
+    from evcosim.coupling.weak.scenario import build_units, weak_options
+    from evcosim.scenarios.build import build_model
+    from evcosim.scenarios.loader import load_scenario
+    from evcosim.simulate import solver_options
+
+    model = build_model(load_scenario("pedal-cycle", ['scenario.coupling="weak"']))
+    opts = solver_options(model.config, model.input_spacing)
+
+    def master(**kw):
+        units, conns, bonds, atol = build_units(model, opts, "cvode-bdf")
+        wo = weak_options(model.config)
+        for k, v in kw.items():
+            setattr(wo, k, v)
+        m = Master(units, conns, wo)
+        for u in units:
+            u.setup(0.0)
+        return m
+
+    assert compiled.eligible(master())
+    assert not compiled.eligible(master(adaptive="defect"))
+    assert not compiled.eligible(master(parallel=True))
+    assert not compiled.eligible(master(compiled=False))
+    m = master()
+    m.units[1]._stepper = None   # not a CVODE stepper
+    assert not compiled.eligible(m)
