@@ -5,11 +5,13 @@ column, every coupling figure and every integrator count must be equal, across
 the schemes, orders, sequences, restart modes, multirate, NEPCE and stops.
 """
 
+import warnings
+
 import numpy as np
 import pytest
 
 from evcosim.coupling.weak import compiled
-from evcosim.coupling.weak.master import Master
+from evcosim.coupling.weak.master import CouplingWarning, Master
 from evcosim.simulate import simulate
 
 SHORT = ["scenario.t_end_s=16", "scenario.output_step_s=0.05", 'scenario.coupling="weak"']
@@ -32,9 +34,16 @@ CASES = {
 
 
 def both(name, settings):
-    fast = simulate(name, settings + ["coupling.compiled=true"])
-    slow = simulate(name, settings + ["coupling.compiled=false"])
-    return fast, slow
+    """The run with the compiled and with the Python loop; the warnings each gave
+    must be the same too."""
+    out = []
+    for flag in ("true", "false"):
+        with warnings.catch_warnings(record=True) as seen:
+            warnings.simplefilter("always", CouplingWarning)
+            out.append(simulate(name, settings + [f"coupling.compiled={flag}"]))
+        out[-1].seen = [str(w.message) for w in seen if w.category is CouplingWarning]
+    assert out[0].seen == out[1].seen
+    return out
 
 
 def assert_same(fast, slow):
@@ -53,7 +62,7 @@ def test_compiled_loop_equals_the_python_loop(case):
     fast, slow = both("pedal-cycle", SHORT + CASES[case])
     assert_same(fast, slow)
     if case.startswith("iterated, 1"):
-        assert fast.summary["coupling"]["nonconverged_steps"] > 0   # the warnings are booked too
+        assert fast.summary["coupling"]["nonconverged_steps"] > 0 and fast.seen   # and reported alike
 
 
 @pytest.mark.parametrize("settings", [

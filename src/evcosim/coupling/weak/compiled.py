@@ -65,12 +65,12 @@ Work = namedtuple("Work", [
 ])
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _y(W, u):
     return carray(f64_ptr(W.ui[u, YDATA], 0), W.ui[u, NX])
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _p(W, u):
     return carray(f64_ptr(W.ui[u, UD], 3), W.ui[u, NP])
 
@@ -95,7 +95,7 @@ def _reinit(W, u, t):
     return flag
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _set_inputs(W, u, T, C, kc):
     """NativeUnit.set_inputs: C[:n_u, :kc] (zero-padded to the unit's K)."""
     Ku, nu = W.ui[u, K], W.ui[u, NU]
@@ -121,7 +121,7 @@ def _set_inputs(W, u, T, C, kc):
     p[W.ui[u, TAT]] = T
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _record(W, u, i):
     y = _y(W, u)
     a = W.ui[u, RECOFF] + i * W.ui[u, NX]
@@ -129,14 +129,14 @@ def _record(W, u, i):
         W.rec[a + j] = y[j]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _cvode(W, u, t_out):
     flag = ccall_i32(W.fa[F_CVODE], (W.ui[u, MEM], t_out, W.ui[u, YV], W.tbuf.ctypes.data, np.int32(1)))
     W.ff[u, TRET] = W.tbuf[0]
     return flag
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _begin(W, u, T):
     """NativeUnit._begin: the pending restart, the polynomials being integrated."""
     if W.fl[u, PENDING]:
@@ -152,7 +152,7 @@ def _begin(W, u, T):
     W.ff[u, TSTEP] = _p(W, u)[W.ui[u, TAT]]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _run_to(W, u, t_out, t_stop):
     """NativeUnit._run_to; returns 0 or the CVODE flag that stopped it (root 2, < 0)."""
     rt = W.rt
@@ -184,7 +184,7 @@ def _run_to(W, u, t_out, t_stop):
     return 0
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _outputs(W, u, dst):
     v = W.vbuf[u]
     ccall_i32(W.ui[u, OUTF], (W.ff[u, TRET], W.ui[u, YDATA], W.ui[u, UD] + 24, v.ctypes.data,
@@ -226,7 +226,7 @@ def _restore(W, u):
     W.fl[u, RI] = np.searchsorted(W.rt, t + tol)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _fit(s, v, m, order, out):
     """polynomial.fit_scalar into out[0:k+1] (same arithmetic)."""
     k = min(order, m - 1)
@@ -426,7 +426,7 @@ def _macro(W, T, H):
     return it
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _value(c, s):
     acc = 0.0
     for j in range(c.size - 1, -1, -1):
@@ -655,8 +655,8 @@ def run(master, t0: float, t_end: float, bps) -> tuple:
             u.event = (u.assembly.event_names[st.event], st.message, st.t)
         elif flag < 0:
             u.failed = f"{st.name}: {flag_text(flag)} at t = {st.t:.10g}"
-        m._ht[u.name] = list(ht[:nh])
-        m._hv[u.name] = [row.copy() for row in hv[k, :nh, :len(u.outputs)]]
+        m._ht[u.name] = ht[:nh]                       # arrays where the Python loop has lists:
+        m._hv[u.name] = hv[k, :nh, :len(u.outputs)]   # nothing is appended after this loop
         m._last[u.name] = m._hv[u.name][-1]
         for i in m.coupled[u.name]:
             m._scale[(u.name, i)] = float(scale[k, i])
