@@ -90,7 +90,7 @@ def main(argv=None):
     e_tight = error(tight, ref)
     print(f"{name}: tight coupling (cvode-bdf, scenario settings) error {e_tight:.3e}, "
           f"wall {t_tight * 1e3:.1f} ms, {tight.summary['solver']['n_steps']} steps")
-    print(f"{'scheme':38s} {'H [s]':>9s} {'error':>10s} {'points':>7s} {'wall [ms]':>10s} "
+    print(f"{'scheme':44s} {'H [s]':>9s} {'error':>10s} {'points':>7s} {'wall [ms]':>10s} "
           f"{'tight [ms]':>10s} {'x tight':>8s}")
     rows, found_H = [], []
     for label, settings in SCHEMES:
@@ -107,14 +107,14 @@ def main(argv=None):
                 found = (H, extra, e)
                 break
         if found is None:
-            print(f"{label:38s} no step down to 1e-4 s meets {e_tight:.2e}")
+            print(f"{label:44s} no step down to 1e-4 s meets {e_tight:.2e}")
             continue
         H, extra, e = found
         r, wall, t_pair = paired(name, weak + extra, args.repeat)
         c = r.summary["coupling"]
         shown = f"{c['H_min_used_s']:.1e}+" if adaptive else f"{H:.3g}"
         rows.append((wall / t_pair, label, weak + extra))
-        print(f"{label:38s} {shown:>9s} {e:10.3e} {c['communication_points']:7d} {wall * 1e3:10.1f} "
+        print(f"{label:44s} {shown:>9s} {e:10.3e} {c['communication_points']:7d} {wall * 1e3:10.1f} "
               f"{t_pair * 1e3:10.1f} {wall / t_pair:8.2f}")
     if rows:
         ratio, label, settings = min(rows)
