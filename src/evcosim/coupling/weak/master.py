@@ -22,7 +22,12 @@ each sees its inputs as polynomials (:mod:`.polynomial`). One macro step
 
 Multirate: ``rates[unit] = m`` makes the unit communicate m times per macro step
 (step H/m; the master's H is the slowest unit's step); its outputs are sampled at
-its own points, its inputs follow the polynomials built at T.
+its own points, its inputs follow the polynomials built at T. A unit with
+``sample_step`` (native units) integrates the whole step at once and gives those
+samples from its integrator's interpolation; any other unit takes m steps.
+
+With a fixed macro step and native CVODE units the loop runs compiled
+(:mod:`.compiled`, ``WeakOptions.compiled``), with the same results.
 
 Adaptive macro step (``adaptive``):
 
