@@ -6,7 +6,7 @@ units, under the same master, scheme and macro step.
 
 Rows: which units are FMUs; columns: median wall time of the whole co-simulation
 (full-throttle scenario, Gauss-Seidel and Jacobi under the project's master,
-evcosim.coupling.weak.master), the cost per macro step, the
+evcosim.coupling.weak.master, its Python loop in every row), the cost per macro step, the
 extra cost per FMU step against the native run, and the largest relative
 difference of any output from the all-native run (0 means bit-identical). A
 second table splits one FMU step into its FMI calls. Times are medians after one
@@ -52,7 +52,9 @@ def run(fmus, which, scheme, H, t_end):
     units = units_for(fmus, which)
     try:
         t0 = time.perf_counter()
-        res = cosimulate(units, CONNECTIONS, step=H, t_end=t_end, scheme=scheme, sequence=SEQUENCE)
+        # the master's Python loop in every row (FMUs cannot run in the compiled one)
+        res = cosimulate(units, CONNECTIONS, step=H, t_end=t_end, scheme=scheme, sequence=SEQUENCE,
+                         compiled=False)
         return time.perf_counter() - t0, res
     finally:
         for u in units:
