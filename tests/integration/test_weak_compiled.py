@@ -65,6 +65,14 @@ def test_compiled_loop_equals_the_python_loop(case):
         assert fast.summary["coupling"]["nonconverged_steps"] > 0 and fast.seen   # and reported alike
 
 
+@pytest.mark.parametrize("name, t_end", [("cycle", 30), ("bench", 5), ("full-throttle", 5)])
+def test_compiled_loop_equals_the_python_loop_on_every_scenario(name, t_end):
+    fast, slow = both(name, [f"scenario.t_end_s={t_end}", 'scenario.coupling="weak"',
+                             "coupling.macro_step_s=0.05"])
+    assert fast.ok
+    assert_same(fast, slow)
+
+
 @pytest.mark.parametrize("settings", [
     ["battery.soc0=0.001", "battery.soc_min=0.0", "battery.on_soc_limit=stop"],   # a stop event
     ["motor.Ra_ohm=0.001", "motor.La_H=0.0005"],                                  # a physical limit
