@@ -2,7 +2,8 @@
 
 Both run the same scheme with the same arithmetic in the same order, so every
 column, every coupling figure and every integrator count must be equal, across
-the schemes, orders, sequences, restart modes, multirate, NEPCE and stops.
+the schemes, orders, sequences, restart modes, multirate, NEPCE, both adaptive
+step controls and stops.
 """
 
 import warnings
@@ -30,6 +31,12 @@ CASES = {
     "multirate, restart never": ["coupling.powertrain_rate=3", 'coupling.restart="never"',
                                  "coupling.macro_step_s=0.1"],
     "no breakpoints": ["coupling.breakpoints=false", "coupling.macro_step_s=0.12"],
+    "adaptive defect": ['coupling.adaptive="defect"', "coupling.macro_step_s=0.001", "coupling.rtol=1e-4"],
+    "adaptive richardson": ['coupling.adaptive="richardson"', "coupling.order=1", "coupling.H_max_s=0.2",
+                            "coupling.macro_step_s=0.001", "coupling.rtol=1e-5", "coupling.atol=0.01"],
+    "adaptive from a 1 s step": ['coupling.adaptive="defect"', "coupling.macro_step_s=1.0", "coupling.rtol=1e-5"],
+    "adaptive, at the lower limit": ['coupling.adaptive="defect"', "coupling.H_min_s=0.05",
+                                     "coupling.macro_step_s=0.1", "coupling.rtol=1e-9"],
 }
 
 
@@ -61,6 +68,12 @@ def assert_same(fast, slow):
 def test_compiled_loop_equals_the_python_loop(case):
     fast, slow = both("pedal-cycle", SHORT + CASES[case])
     assert_same(fast, slow)
+    if case.startswith("adaptive"):
+        assert fast.summary["coupling"]["rejected_steps"] > 0
+    if case.endswith("1 s step"):   # the history tables, sized for 1 s steps, had to grow
+        assert fast.summary["coupling"]["macro_steps"] > 2 * 16 + 40
+    if case.endswith("lower limit"):
+        assert any("lower limit" in w for w in fast.seen)
     if case.startswith("iterated, 1"):
         assert fast.summary["coupling"]["nonconverged_steps"] > 0 and fast.seen   # and reported alike
 
@@ -83,7 +96,7 @@ def test_compiled_loop_stops_where_the_python_loop_does(settings):
     assert_same(fast, slow)
 
 
-def test_the_compiled_loop_serves_fixed_step_native_runs_only():
+def test_the_compiled_loop_serves_native_cvode_units_only():
     from evcosim.coupling.weak.scenario import build_units, weak_options
     from evcosim.scenarios.build import build_model
     from evcosim.scenarios.loader import load_scenario
@@ -102,8 +115,7 @@ def test_the_compiled_loop_serves_fixed_step_native_runs_only():
             u.setup(0.0)
         return m
 
-    assert compiled.eligible(master())
-    assert not compiled.eligible(master(adaptive="defect"))
+    assert compiled.eligible(master()) and compiled.eligible(master(adaptive="defect"))
     assert not compiled.eligible(master(parallel=True))
     assert not compiled.eligible(master(compiled=False))
     m = master()

@@ -40,28 +40,36 @@ from ...solvers.cvode_native import ccall_i32, f64_ptr
 MEM, YV, YDATA, UD, NX, NP, OUTF, NV, VSKIP, NO, TAT, C0, K, NU, NSUB, NSUBIT, RESTART, RECOFF = range(18)
 # columns of Work.fl (mutable per-unit integers) and Work.ff (floats)
 STARTED, PENDING, RI, NREINIT, STOP = range(5)
-JUMPTOL, TSTEP, TRET, TSAVE, TATSAVE = range(5)
+JUMPTOL, TSTEP, TRET = range(3)
+# save slots of Work.ysave/cursave/tsave: the iterated step's, the adaptive step's checkpoint
+ITERATE_SLOT, CHECKPOINT_SLOT = 0, 1
 # Work.fa: library function addresses
 F_CVODE, F_SETSTOP, F_REINIT, F_COUNTS = 0, 1, 2, 3      # F_COUNTS .. F_COUNTS + 6: the getters
 COUNTERS = ("CVodeGetNumSteps", "CVodeGetNumErrTestFails", "CVodeGetNumNonlinSolvConvFails",
             "CVodeGetNumRhsEvals", "CVodeGetNumLinRhsEvals", "CVodeGetNumJacEvals",
             "CVodeGetNumLinSolvSetups")
 # Work.iv: run-wide integers
-NH, H0, STOP_UNIT, N_MACRO, N_ITER, MAX_IT, N_NONCONV, N_ENERGY, STATUS = range(9)
+NH, H0, STOP_UNIT, N_MACRO, N_ITER, MAX_IT, N_NONCONV, N_ENERGY, STATUS, N_COMM, N_REJ, IB = range(12)
+# Work.fv: where the loop is (it returns FULL when the history tables need more rows)
+T_AT, H_AT, H_WANT = range(3)
 # Work.opt: run-wide settings (floats)
-O_SCHEME, O_INNER, O_KMAX, O_STARTUP, O_MAXIT, O_ITTOL, O_NEPCE, O_MINFLOW, O_ONERROR = range(9)
+(O_SCHEME, O_INNER, O_KMAX, O_STARTUP, O_MAXIT, O_ITTOL, O_NEPCE, O_MINFLOW, O_ONERROR, O_ADAPT, O_RTOL,
+ O_HMIN, O_HMAX, O_FACMIN, O_FACMAX, O_SAFETY) = range(16)
+# step control
+OFF, RICHARDSON, DEFECT = 0, 1, 2
 # schemes / sweep modes
 JACOBI, GAUSS_SEIDEL, ITERATED = 0, 1, 2
 # kernel status
-DONE, STOPPED, NONCONVERGED, REINIT_FAILED = 0, 1, 2, 3
+DONE, STOPPED, NONCONVERGED, REINIT_FAILED, FULL = 0, 1, 2, 3, 4
 
 Work = namedtuple("Work", [
     "ui", "fl", "ff", "fa", "vbuf", "lbuf", "tbuf",
-    "stepped", "cur", "cursave", "ysave", "coef", "acc",
+    "stepped", "cur", "cursave", "ysave", "tsave", "coef", "acc",
     "links", "order", "refresh", "bonds", "atol", "coupled", "scale",
     "rt", "rec",
     "ht", "hv", "st_t", "st_v", "ns", "pv_t", "pv_v", "pns", "fresh", "C",
     "energy", "pending", "nonconv", "opt", "iv", "hused",
+    "cp_scale", "cp_pending", "big", "atmin", "fv",
 ])
 
 
@@ -195,26 +203,28 @@ def _outputs(W, u, dst):
 
 
 @njit(cache=True)
-def _save(W, u):
+def _save(W, u, slot):
+    """NativeUnit.get_state into a save slot."""
     y = _y(W, u)
     for j in range(y.size):
-        W.ysave[u, j] = y[j]
-    W.ff[u, TSAVE] = W.ff[u, TRET]
-    W.ff[u, TATSAVE] = _p(W, u)[W.ui[u, TAT]]
-    W.cursave[u, :, :] = W.cur[u, :, :]
+        W.ysave[slot, u, j] = y[j]
+    W.tsave[slot, u, 0] = W.ff[u, TRET]
+    W.tsave[slot, u, 1] = _p(W, u)[W.ui[u, TAT]]
+    W.cursave[slot, u, :, :] = W.cur[u, :, :]
 
 
 @njit(cache=True)
-def _restore(W, u):
+def _restore(W, u, slot):
+    """NativeUnit.set_state from a save slot."""
     y = _y(W, u)
     for j in range(y.size):
-        y[j] = W.ysave[u, j]
-    t = W.ff[u, TSAVE]
+        y[j] = W.ysave[slot, u, j]
+    t = W.tsave[slot, u, 0]
     if _reinit(W, u, t) != 0:
         W.iv[STATUS] = REINIT_FAILED
-    W.cur[u, :, :] = W.cursave[u, :, :]
+    W.cur[u, :, :] = W.cursave[slot, u, :, :]
     p = _p(W, u)
-    p[W.ui[u, TAT]] = W.ff[u, TATSAVE]
+    p[W.ui[u, TAT]] = W.tsave[slot, u, 1]
     Ku, c0 = W.ui[u, K], W.ui[u, C0]
     for i in range(W.ui[u, NU]):
         for j in range(Ku):
@@ -356,7 +366,7 @@ def _iterate(W, T, H, col):
     """Master._iterate; returns the number of repetitions."""
     U = W.order.size
     for u in range(U):
-        _save(W, u)
+        _save(W, u, ITERATE_SLOT)
     inner = int(W.opt[O_INNER])
     _sweep(W, T, H, inner, False, col)
     it = 0
@@ -374,7 +384,7 @@ def _iterate(W, T, H, col):
         W.pv_v[:, :, :] = W.st_v[:, :, :]
         W.pns[:] = W.ns[:]
         for u in range(U):
-            _restore(W, u)
+            _restore(W, u, ITERATE_SLOT)
         _sweep(W, T, H, inner, True, col)
         it += 1
         change = 0.0
@@ -472,37 +482,194 @@ def _commit(W, T):
 
 
 @njit(cache=True)
-def run_kernel(W, t0, t_end, H0_, bps):
-    """Master.run's fixed-step loop from t0 (set-up done) to t_end; returns the
-    status (DONE, STOPPED, NONCONVERGED, REINIT_FAILED)."""
+def _checkpoint(W):
+    """Master._checkpoint: unit states, history and energy lengths, scales, pending."""
+    for u in range(W.order.size):
+        _save(W, u, CHECKPOINT_SLOT)
+    W.cp_scale[:, :] = W.scale[:, :]
+    W.cp_pending[:] = W.pending[:]
+    return W.iv[H0], W.iv[NH], W.iv[N_ENERGY]
+
+
+@njit(cache=True)
+def _rollback(W, cp):
+    """Master._restore."""
+    W.iv[H0], W.iv[NH], W.iv[N_ENERGY] = cp
+    for u in range(W.order.size):
+        _restore(W, u, CHECKPOINT_SLOT)
+    W.scale[:, :] = W.cp_scale[:, :]
+    W.pending[:] = W.cp_pending[:]
+    W.iv[STOP_UNIT] = -1
+
+
+@njit(cache=True)
+def _richardson_error(W):
+    """Master._richardson_error: the two half steps' outputs against the big step's."""
+    err = 0.0
+    for u in range(W.order.size):
+        m = W.ns[u]
+        for i in range(W.coupled.shape[1]):
+            if W.coupled[u, i]:
+                a = W.st_v[u, m - 1, i]
+                w = W.atol[u, i] + W.opt[O_RTOL] * max(W.scale[u, i], abs(a))
+                err = max(err, abs(a - W.big[u, i]) / w)
+    return err / (2 ** (int(W.opt[O_KMAX]) + 1) - 1)
+
+
+@njit(cache=True)
+def _defect(W, T, H):
+    """Master._defect: every extrapolated input at T + H against its source's value."""
+    err = 0.0
+    c = np.zeros(3)
+    s = np.zeros(3)
+    v = np.zeros(3)
+    nh, h0 = W.iv[NH], W.iv[H0]
+    for li in range(W.links.shape[0]):
+        su, so, order = W.links[li, 0], W.links[li, 1], W.links[li, 4]
+        a = max(nh - order - 1, h0)
+        m = nh - a
+        for j in range(m):
+            s[j] = W.ht[a + j] - T
+            v[j] = W.hv[su, a + j, so]
+        c[:] = 0.0
+        _fit(s, v, m, order, c)
+        actual = W.st_v[su, W.ns[su] - 1, so]
+        w = W.atol[su, so] + W.opt[O_RTOL] * max(W.scale[su, so], abs(actual))
+        err = max(err, abs(_value(c[:min(order, m - 1) + 1], H) - actual) / w)
+    return err
+
+
+@njit(cache=True)
+def _at_min(W, T, err):
+    if W.atmin[0] == 0.0:
+        W.atmin[0], W.atmin[1], W.atmin[2] = 1.0, T, err
+
+
+@njit(cache=True)
+def _count(W, it):
+    W.iv[N_ITER] += it
+    W.iv[MAX_IT] = max(W.iv[MAX_IT], it)
+
+
+@njit(cache=True)
+def _accepted(W, H):
+    W.iv[N_MACRO] += 1
+    W.hused[0] = min(W.hused[0], H)
+    W.hused[1] = max(W.hused[1], H)
+
+
+@njit(cache=True)
+def run_kernel(W, t_end, bps):
+    """Master.run's loop from W.fv (T, H, H_want) and W.iv[IB] (set-up done) to
+    t_end; returns the status (DONE, STOPPED, NONCONVERGED, REINIT_FAILED, or FULL
+    with the place saved when a table needs more rows)."""
+    adapt = int(W.opt[O_ADAPT])
+    kmax = int(W.opt[O_KMAX])
+    H_min, H_max = W.opt[O_HMIN], W.opt[O_HMAX]
+    fac_min, fac_max, safety = W.opt[O_FACMIN], W.opt[O_FACMAX], W.opt[O_SAFETY]
     eps = 1e-12 * max(1.0, abs(t_end))
-    T = t0
-    H = min(H0_, t_end - t0)
-    H_want = H
-    ib = 0
+    T, H, H_want = W.fv[T_AT], W.fv[H_AT], W.fv[H_WANT]
+    ib = W.iv[IB]
     while T < t_end - eps:
+        if (W.iv[NH] + 3 > W.ht.size or W.iv[N_ENERGY] + 3 > W.energy.shape[1]
+                or W.iv[N_NONCONV] + 3 > W.nonconv.shape[0]):
+            W.fv[T_AT], W.fv[H_AT] = T, H
+            W.iv[IB] = ib
+            return FULL
         while ib < bps.size and bps[ib] <= T + eps:
             if abs(bps[ib] - T) <= eps:   # on a breakpoint: the history restarts here
                 W.iv[H0] = W.iv[NH] - 1
+                if adapt != OFF:           # and so does the step control
+                    H = min(H, H_want)
             ib += 1
         t_next = bps[ib] if ib < bps.size else t_end
-        H = min(max(H, H_want), t_next - T)
+        H = min(max(H, H_want) if adapt == OFF else H, t_next - T)
         if t_next - (T + H) < 1e-9 * H:
             H = t_next - T
         t_goal = T + H if T + H < t_next - eps else t_next
-        it = _macro(W, T, H)
-        W.iv[N_ITER] += it
-        W.iv[MAX_IT] = max(W.iv[MAX_IT], it)
-        if W.iv[STATUS] != DONE:
-            return W.iv[STATUS]
-        if W.iv[STOP_UNIT] >= 0:
-            return STOPPED
-        _commit(W, T)
-        T = t_goal
-        W.iv[N_MACRO] += 1
-        W.hused[0] = min(W.hused[0], H)
-        W.hused[1] = max(W.hused[1], H)
+        if adapt == OFF:
+            _count(W, _macro(W, T, H))
+            if W.iv[STATUS] != DONE:
+                return W.iv[STATUS]
+            if W.iv[STOP_UNIT] >= 0:
+                return STOPPED
+            _commit(W, T)
+            T = t_goal
+            W.iv[N_COMM] += 1
+            _accepted(W, H)
+            continue
+        cp = _checkpoint(W)
+        if adapt == RICHARDSON:
+            it0 = _macro(W, T, H)
+            if W.iv[STATUS] != DONE:
+                return W.iv[STATUS]
+            for u in range(W.order.size):   # the big step's outputs at its end
+                W.big[u, :] = W.st_v[u, W.ns[u] - 1, :]
+            _rollback(W, cp)   # (an event in the big step is found again by the halves)
+            it1 = _macro(W, T, H / 2)
+            if W.iv[STATUS] != DONE:
+                return W.iv[STATUS]
+            _commit(W, T)
+            if W.iv[STOP_UNIT] >= 0:
+                return STOPPED
+            it2 = _macro(W, T + H / 2, H / 2)
+            if W.iv[STATUS] != DONE:
+                return W.iv[STATUS]
+            if W.iv[STOP_UNIT] >= 0:
+                return STOPPED
+            err = _richardson_error(W)
+            W.iv[N_ITER] += it0 + it1 + it2
+            W.iv[MAX_IT] = max(W.iv[MAX_IT], it0, it1, it2)
+            fac = safety * err ** (-1.0 / (kmax + 2)) if err > 0 else fac_max
+            if err <= 1.0 or H <= H_min * (1 + 1e-9):
+                if err > 1.0:
+                    _at_min(W, T, err)
+                _commit(W, T + H / 2)
+                T = t_goal
+                W.iv[N_COMM] += 2
+                _accepted(W, H)
+                H = min(H_max, max(H_min, H * min(fac_max, max(fac_min, fac))))
+            else:
+                _rollback(W, cp)
+                W.iv[N_REJ] += 1
+                H = max(H_min, H * min(1.0, max(fac_min, fac)))
+        else:
+            _count(W, _macro(W, T, H))
+            if W.iv[STATUS] != DONE:
+                return W.iv[STATUS]
+            if W.iv[STOP_UNIT] >= 0:
+                return STOPPED
+            known = W.iv[NH] - W.iv[H0] > kmax
+            err = _defect(W, T, H) if known else 0.0
+            if not known:      # no estimate yet (start, breakpoint): keep the step
+                fac = 1.0
+            else:
+                fac = safety * err ** (-1.0 / (kmax + 1)) if err > 0 else fac_max
+            if err <= 1.0 or H <= H_min * (1 + 1e-9):
+                if err > 1.0:
+                    _at_min(W, T, err)
+                _commit(W, T)
+                T = t_goal
+                W.iv[N_COMM] += 1
+                _accepted(W, H)
+                H = min(H_max, max(H_min, H * min(fac_max, max(fac_min, fac))))
+            else:
+                _rollback(W, cp)
+                W.iv[N_REJ] += 1
+                H = max(H_min, H * min(1.0, max(fac_min, fac)))
     return DONE
+
+
+def _grown(W):
+    """W with twice the rows in its history, energy and non-convergence tables."""
+    def bigger(a, axis):
+        shape = list(a.shape)
+        shape[axis] *= 2
+        b = np.zeros(shape, a.dtype)
+        b[tuple(slice(0, n) for n in a.shape)] = a
+        return b
+    return W._replace(ht=bigger(W.ht, 0), hv=bigger(W.hv, 1), energy=bigger(W.energy, 1),
+                      nonconv=bigger(W.nonconv, 0))
 
 
 # --- the unit's output function as a C callback ------------------------------------
@@ -543,19 +710,20 @@ _RESTART = {"jump": 0, "always": 1, "never": 2}
 
 
 def eligible(master) -> bool:
-    """The compiled loop serves this run: fixed macro step, no threads, every unit
-    a native unit carried on by CVODE."""
+    """The compiled loop serves this run: no threads, every unit a native unit
+    carried on by CVODE."""
     from ...solvers.stepping import CvodeStepper
     from .native import NativeUnit
     o = master.options
-    return (o.compiled and o.adaptive == "off" and not o.parallel
+    return (o.compiled and not o.parallel
             and all(isinstance(u, NativeUnit) and isinstance(u._stepper, CvodeStepper) for u in master.units))
 
 
 def run(master, t0: float, t_end: float, bps) -> tuple:
     """The fixed-step loop of ``master.run`` (units set up, histories started);
-    leaves the master and its units as the Python loop would. Returns
-    (macro steps, iterations, most iterations in a step, [H_min, H_max] used)."""
+    leaves the master and its units as the Python loop would. Returns (macro
+    steps, communication points, rejected steps, iterations, most iterations in a
+    step, [H_min, H_max] used)."""
     from ...solvers.cvode_native import flag_text
     from .master import CouplingError, CouplingWarning
     import warnings
@@ -571,12 +739,13 @@ def run(master, t0: float, t_end: float, bps) -> tuple:
     K_m = max(m._K.values())
     rt = units[0].record_times
     nh0 = len(m._ht[m.order[0]])
-    N = nh0 + int(np.ceil((t_end - t0) / min(opts.H, t_end - t0))) + len(bps) + 4
+    # rows of the history tables: every accepted step (grown when an adaptive step shrinks)
+    N = nh0 + 2 * int(np.ceil((t_end - t0) / min(opts.H, t_end - t0))) + len(bps) + 8
     n_s = max(max(m.n_sub.values()), max(m.n_sub_iter.values())) + 1
 
-    ui = np.zeros((U, 18), np.int64)
-    fl = np.zeros((U, 5), np.int64)
-    ff = np.zeros((U, 5))
+    ui = np.zeros((U, RECOFF + 1), np.int64)
+    fl = np.zeros((U, STOP + 1), np.int64)
+    ff = np.zeros((U, TRET + 1))
     stepped = np.zeros((U, n_u, K_u))
     cur = np.zeros((U, n_u, K_u))
     recs, off = [], 0
@@ -615,18 +784,22 @@ def run(master, t0: float, t_end: float, bps) -> tuple:
     for u in units:
         hv[idx[u.name], :nh0, :len(u.outputs)] = m._hv[u.name]
     names = [b[0] for b in m.bonds]
-    opt = np.zeros(9)
+    opt = np.zeros(O_SAFETY + 1)
     opt[O_SCHEME] = {"jacobi": JACOBI, "gauss-seidel": GAUSS_SEIDEL, "iterated": ITERATED}[m.scheme]
     opt[O_INNER] = JACOBI if opts.inner == "jacobi" else GAUSS_SEIDEL
     opt[O_KMAX], opt[O_STARTUP], opt[O_MAXIT] = m._k, float(m._startup), opts.max_iterations
     opt[O_ITTOL], opt[O_NEPCE], opt[O_MINFLOW] = opts.iteration_tol, float(opts.nepce), opts.nepce_min_flow
     opt[O_ONERROR] = float(opts.on_nonconvergence == "error")
-    iv = np.zeros(9, np.int64)
+    opt[O_ADAPT] = {"off": OFF, "richardson": RICHARDSON, "defect": DEFECT}[opts.adaptive]
+    opt[O_RTOL], opt[O_HMIN], opt[O_HMAX] = opts.rtol, opts.H_min, opts.H_max
+    opt[O_FACMIN], opt[O_FACMAX], opt[O_SAFETY] = opts.fac_min, opts.fac_max, opts.safety
+    iv = np.zeros(IB + 1, np.int64)
     iv[NH], iv[H0], iv[STOP_UNIT] = nh0, m._h0, -1
     fa = np.array([S.addr[k] for k in ("CVode", "CVodeSetStopTime", "CVodeReInit", *COUNTERS)], np.int64)
     W = Work(ui=ui, fl=fl, ff=ff, fa=fa, vbuf=np.zeros((U, max(u._v.size for u in units))),
              lbuf=np.zeros(1, np.int64), tbuf=np.zeros(1), stepped=stepped, cur=cur,
-             cursave=np.zeros_like(cur), ysave=np.zeros((U, max(int(ui[:, NX].max()), 1))),
+             cursave=np.zeros((2, *cur.shape)), ysave=np.zeros((2, U, max(int(ui[:, NX].max()), 1))),
+             tsave=np.zeros((2, U, 2)),
              coef=np.zeros((U, n_u, K_m)), acc=np.zeros((U, 5), np.int64),
              links=links, order=np.array([idx[n] for n in m.order], np.int64),
              refresh=np.array([idx[n] for n in m._refresh], np.int64), bonds=bonds, atol=atol,
@@ -635,8 +808,13 @@ def run(master, t0: float, t_end: float, bps) -> tuple:
              ns=np.zeros(U, np.int64), pv_t=np.zeros((U, n_s)), pv_v=np.zeros((U, n_s, n_o)),
              pns=np.zeros(U, np.int64), fresh=np.zeros(U, np.int64), C=np.zeros((n_u, K_m)),
              energy=np.zeros((len(names), N)), pending=np.array([m._pending[n] for n in names], float),
-             nonconv=np.zeros((N, 4)), opt=opt, iv=iv, hused=np.array([np.inf, -np.inf]))
-    status = run_kernel(W, float(t0), float(t_end), float(opts.H), np.asarray(bps, float))
+             nonconv=np.zeros((N, 4)), opt=opt, iv=iv, hused=np.array([np.inf, -np.inf]),
+             cp_scale=np.zeros((U, n_o)), cp_pending=np.zeros(len(names)), big=np.zeros((U, n_o)),
+             atmin=np.zeros(3), fv=np.array([t0, min(opts.H, t_end - t0), min(opts.H, t_end - t0)]))
+    bps = np.asarray(bps, float)
+    while (status := run_kernel(W, float(t_end), bps)) == FULL:
+        W = _grown(W)
+    ht, hv = W.ht, W.hv
 
     # hand the state back to the Python objects
     nh = int(iv[NH])
@@ -668,6 +846,7 @@ def run(master, t0: float, t_end: float, bps) -> tuple:
         m._pending[n] = float(W.pending[b])
     if status == REINIT_FAILED:
         raise RuntimeError("CVodeReInit failed in the compiled master loop")
+    said = []   # (t, kind, message) in the order the Python loop warns
     for j in range(min(int(iv[N_NONCONV]), W.nonconv.shape[0])):
         T, H, change, it = W.nonconv[j]
         m._nonconverged.append((T, change))
@@ -676,7 +855,14 @@ def run(master, t0: float, t_end: float, bps) -> tuple:
         if status == NONCONVERGED:
             raise CouplingError(msg)
         if len(m._nonconverged) <= 5:
-            m.warnings.append(msg)
-            warnings.warn(msg, CouplingWarning, stacklevel=4)
+            said.append((T, 0, msg))
+    if W.atmin[0]:
+        what = "error" if opts.adaptive == "richardson" else "defect"
+        said.append((W.atmin[1], 1, f"adaptive macro step at its lower limit H_min = {opts.H_min:.3g} s "
+                                    f"at t = {W.atmin[1]:.6g} s with {what} {W.atmin[2]:.3g} > 1"))
+    for _, _, msg in sorted(said, key=lambda x: x[:2]):
+        m.warnings.append(msg)
+        warnings.warn(msg, CouplingWarning, stacklevel=4)
     h_used = [float(W.hused[0]), float(W.hused[1])] if iv[N_MACRO] else []
-    return int(iv[N_MACRO]), int(iv[N_ITER]), int(iv[MAX_IT]), h_used
+    return (int(iv[N_MACRO]), int(iv[N_COMM]), int(iv[N_REJ]), int(iv[N_ITER]), int(iv[MAX_IT]),
+            h_used)

@@ -26,8 +26,8 @@ its own points, its inputs follow the polynomials built at T. A unit with
 ``sample_step`` (native units) integrates the whole step at once and gives those
 samples from its integrator's interpolation; any other unit takes m steps.
 
-With a fixed macro step and native CVODE units the loop runs compiled
-(:mod:`.compiled`, ``WeakOptions.compiled``), with the same results.
+With native CVODE units the loop runs compiled (:mod:`.compiled`,
+``WeakOptions.compiled``), with the same results.
 
 Adaptive macro step (``adaptive``):
 
@@ -119,9 +119,8 @@ class WeakOptions:
     refresh_feedthrough : after each step, re-read the outputs of units with direct
         feedthrough with their inputs set to the sources' new values (consistent
         exchanged values; FMI allows setting inputs after doStep).
-    compiled : with a fixed macro step and native CVODE units, run the loop as one
-        compiled function (:mod:`.compiled`, the same arithmetic); False keeps it in
-        Python.
+    compiled : with native CVODE units, run the loop as one compiled function
+        (:mod:`.compiled`, the same arithmetic); False keeps it in Python.
     breakpoints : times [s] where exchanged signals are known to be non-smooth
         (kinks of a driver's input table): a communication point is placed on
         each, and the extrapolation history restarts there (as at t0), so that
@@ -588,9 +587,8 @@ class Master:
         eps = 1e-12 * max(1.0, abs(t_end))
         at_min_warned = False
         H_want = H
-        if opts.adaptive == "off" and compiled.eligible(self):
-            n_macro, n_iter, max_it, h_used = compiled.run(self, t0, t_end, bps)
-            n_comm = n_macro
+        if compiled.eligible(self):
+            n_macro, n_comm, n_rej, n_iter, max_it, h_used = compiled.run(self, t0, t_end, bps)
             T = t_end  # nothing left for the Python loop
         while T < t_end - eps:
             while ib < len(bps) and bps[ib] <= T + eps:
