@@ -2,10 +2,11 @@
 
 Reference: the tight run with rtol 1e-10 (atol scales x 1e-6). The tight run with
 the scenario's integrator settings has an error e_tight against it; for each weak
-scheme the largest macro step H of the sequence 0.32 s x 2^(-j/4) whose error is <= e_tight is
-found, and the wall time of that run is compared with the tight run's (median of
-``--repeat`` runs, compiled code warm). Error norm: max over the output times of
-|V - V_ref| / (1 m/s) and |Ia - Ia_ref| / (100 A).
+scheme the largest macro step H of the sequence 0.32 s x 2^(-j/4) whose error is
+<= e_tight is found (adaptive schemes: the loosest coupling.rtol = H / 32), and
+the wall time of that run is compared with the tight run's, the two timed
+alternately (medians of ``--repeat`` runs, compiled code warm). Error norm: max
+over the output times of |V - V_ref| / (1 m/s) and |Ia - Ia_ref| / (100 A).
 
 Also measured: carrying CVODE on through the input jumps at the communication
 points (restart = "never") against restarting it there (the default "jump").
@@ -100,7 +101,7 @@ def main(argv=None):
         for H in STEPS:
             extra = [f"coupling.macro_step_s={H:.4g}"]
             if adaptive:  # the step follows the error estimate: tighten its tolerance instead
-                extra = ["coupling.macro_step_s=0.001", f"coupling.rtol={H / 320:.3g}"]
+                extra = ["coupling.macro_step_s=0.001", f"coupling.rtol={H / 32:.3g}"]
             r = simulate(name, weak + extra)
             e = error(r, ref)
             if e <= e_tight:
