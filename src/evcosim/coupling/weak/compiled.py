@@ -23,16 +23,19 @@ The library functions are called through their addresses and each unit's
 output function through a numba ``cfunc`` generated per output function (as the
 CVODE callbacks of :mod:`evcosim.solvers.cvode_native`), so the kernel holds
 nothing specific to a process or a model and is compiled once and cached on
-disk. The tests check that both paths give the same trajectories, statistics
+disk. Its arrays travel in one ``StructRef`` (:class:`Work`): a tuple of some
+forty arrays would be unpacked and reference-counted (atomic operations) at
+every call of a helper, which measured a third of the loop's time. The tests check that both paths give the same trajectories, statistics
 and energies.
 """
 
 from __future__ import annotations
 
-from collections import namedtuple
+from types import SimpleNamespace
 
 import numpy as np
-from numba import carray, njit
+from numba import carray, njit, types
+from numba.experimental import structref
 
 from ...solvers.cvode_native import ccall_i32, f64_ptr
 
@@ -62,7 +65,7 @@ JACOBI, GAUSS_SEIDEL, ITERATED = 0, 1, 2
 # kernel status
 DONE, STOPPED, NONCONVERGED, REINIT_FAILED, FULL = 0, 1, 2, 3, 4
 
-Work = namedtuple("Work", [
+_WORK_FIELDS = [
     "ui", "fl", "ff", "fa", "vbuf", "lbuf", "tbuf",
     "stepped", "cur", "cursave", "ysave", "tsave", "coef", "acc",
     "links", "order", "refresh", "bonds", "atol", "coupled", "scale",
@@ -70,7 +73,23 @@ Work = namedtuple("Work", [
     "ht", "hv", "st_t", "st_v", "ns", "pv_t", "pv_v", "pns", "fresh", "C",
     "energy", "pending", "nonconv", "opt", "iv", "hused",
     "cp_scale", "cp_pending", "big", "atmin", "fv",
-])
+]
+
+
+@structref.register
+class WorkType(types.StructRef):
+    """The kernel's workspace: one reference passed to every compiled helper (a
+    tuple of its arrays would be unpacked and reference-counted at each call)."""
+
+    def preprocess_fields(self, fields):
+        return tuple((n, types.unliteral(t)) for n, t in fields)
+
+
+class Work(structref.StructRefProxy):
+    """Arrays of the compiled loop, by name (see the column constants above)."""
+
+
+structref.define_proxy(Work, WorkType, _WORK_FIELDS)
 
 
 @njit(cache=True, inline="always")
@@ -660,16 +679,17 @@ def run_kernel(W, t_end, bps):
     return DONE
 
 
-def _grown(W):
-    """W with twice the rows in its history, energy and non-convergence tables."""
+def _grown(arrays: dict) -> dict:
+    """The arrays of Work, twice the rows in the history, energy and
+    non-convergence tables."""
     def bigger(a, axis):
         shape = list(a.shape)
         shape[axis] *= 2
         b = np.zeros(shape, a.dtype)
         b[tuple(slice(0, n) for n in a.shape)] = a
         return b
-    return W._replace(ht=bigger(W.ht, 0), hv=bigger(W.hv, 1), energy=bigger(W.energy, 1),
-                      nonconv=bigger(W.nonconv, 0))
+    return dict(arrays, ht=bigger(arrays["ht"], 0), hv=bigger(arrays["hv"], 1),
+                energy=bigger(arrays["energy"], 1), nonconv=bigger(arrays["nonconv"], 0))
 
 
 # --- the unit's output function as a C callback ------------------------------------
@@ -796,7 +816,7 @@ def run(master, t0: float, t_end: float, bps) -> tuple:
     iv = np.zeros(IB + 1, np.int64)
     iv[NH], iv[H0], iv[STOP_UNIT] = nh0, m._h0, -1
     fa = np.array([S.addr[k] for k in ("CVode", "CVodeSetStopTime", "CVodeReInit", *COUNTERS)], np.int64)
-    W = Work(ui=ui, fl=fl, ff=ff, fa=fa, vbuf=np.zeros((U, max(u._v.size for u in units))),
+    arrays = dict(ui=ui, fl=fl, ff=ff, fa=fa, vbuf=np.zeros((U, max(u._v.size for u in units))),
              lbuf=np.zeros(1, np.int64), tbuf=np.zeros(1), stepped=stepped, cur=cur,
              cursave=np.zeros((2, *cur.shape)), ysave=np.zeros((2, U, max(int(ui[:, NX].max()), 1))),
              tsave=np.zeros((2, U, 2)),
@@ -811,9 +831,12 @@ def run(master, t0: float, t_end: float, bps) -> tuple:
              nonconv=np.zeros((N, 4)), opt=opt, iv=iv, hused=np.array([np.inf, -np.inf]),
              cp_scale=np.zeros((U, n_o)), cp_pending=np.zeros(len(names)), big=np.zeros((U, n_o)),
              atmin=np.zeros(3), fv=np.array([t0, min(opts.H, t_end - t0), min(opts.H, t_end - t0)]))
+    W = Work(*[arrays[n] for n in _WORK_FIELDS])
     bps = np.asarray(bps, float)
     while (status := run_kernel(W, float(t_end), bps)) == FULL:
-        W = _grown(W)
+        arrays = _grown(arrays)
+        W = Work(*[arrays[n] for n in _WORK_FIELDS])
+    W = SimpleNamespace(**arrays)   # the same arrays, read from Python
     ht, hv = W.ht, W.hv
 
     # hand the state back to the Python objects
