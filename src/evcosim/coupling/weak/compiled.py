@@ -1,16 +1,18 @@
-"""The fixed-step master loop compiled: native CVODE units with no Python per step.
+"""The master loop compiled: native CVODE units with no Python per step.
 
 :class:`.master.Master` runs its macro steps in Python: per unit and step a few
 library calls through ctypes, the polynomial fits and the bookkeeping, some
-100 µs per macro step, which is more than the integration of a small unit over
-the step. When every unit is a :class:`.native.NativeUnit` carried on by CVODE
-and the macro step is fixed (``adaptive = "off"``), the whole run after the
-set-up is instead one compiled function (:func:`run_kernel`) doing exactly what
-the Python master does, in the same order and the same arithmetic:
+100 us per macro step, which is more than the integration of a small unit over
+the step. When every unit is a :class:`.native.NativeUnit` carried on by CVODE,
+the whole run after the set-up is instead one compiled function
+(:func:`run_kernel`) doing exactly what the Python master does, in the same
+order and the same arithmetic:
 
 * Jacobi, Gauss-Seidel and iterated macro steps (Jacobi or Gauss-Seidel inner
   sweep, save / restore of the units, the weighted change test), the iterated
-  start-up after t0 and after each breakpoint, multirate sub-steps;
+  start-up after t0 and after each breakpoint, multirate samples;
+* the fixed step and both adaptive step controls (Richardson, extrapolation
+  defect) with their checkpoint, rollback and step-size rule;
 * per unit: the jump test and ``CVodeReInit`` of :meth:`.NativeUnit.set_inputs`,
   the input polynomials written into the unit's parameters, ``CVode`` to each
   output time inside the step (states recorded) and to the step's end under a
@@ -25,8 +27,8 @@ CVODE callbacks of :mod:`evcosim.solvers.cvode_native`), so the kernel holds
 nothing specific to a process or a model and is compiled once and cached on
 disk. Its arrays travel in one ``StructRef`` (:class:`Work`): a tuple of some
 forty arrays would be unpacked and reference-counted (atomic operations) at
-every call of a helper, which measured a third of the loop's time. The tests check that both paths give the same trajectories, statistics
-and energies.
+every call of a helper, which measured a third of the loop's time. The tests
+hold both loops to bit-equal trajectories, statistics, energies and warnings.
 """
 
 from __future__ import annotations
