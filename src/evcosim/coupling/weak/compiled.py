@@ -642,18 +642,7 @@ def run_kernel(W, t_end, bps):
             W.iv[N_ITER] += it0 + it1 + it2
             W.iv[MAX_IT] = max(W.iv[MAX_IT], it0, it1, it2)
             fac = safety * err ** (-1.0 / (kmax + 2)) if err > 0 else fac_max
-            if err <= 1.0 or H <= H_min * (1 + 1e-9):
-                if err > 1.0:
-                    _at_min(W, T, err)
-                _commit(W, T + H / 2)
-                T = t_goal
-                W.iv[N_COMM] += 2
-                _accepted(W, H)
-                H = min(H_max, max(H_min, H * min(fac_max, max(fac_min, fac))))
-            else:
-                _rollback(W, cp)
-                W.iv[N_REJ] += 1
-                H = max(H_min, H * min(1.0, max(fac_min, fac)))
+            T_kept, points = T + H / 2, 2
         else:
             _count(W, _macro(W, T, H))
             if W.iv[STATUS] != DONE:
@@ -666,18 +655,19 @@ def run_kernel(W, t_end, bps):
                 fac = 1.0
             else:
                 fac = safety * err ** (-1.0 / (kmax + 1)) if err > 0 else fac_max
-            if err <= 1.0 or H <= H_min * (1 + 1e-9):
-                if err > 1.0:
-                    _at_min(W, T, err)
-                _commit(W, T)
-                T = t_goal
-                W.iv[N_COMM] += 1
-                _accepted(W, H)
-                H = min(H_max, max(H_min, H * min(fac_max, max(fac_min, fac))))
-            else:
-                _rollback(W, cp)
-                W.iv[N_REJ] += 1
-                H = max(H_min, H * min(1.0, max(fac_min, fac)))
+            T_kept, points = T, 1
+        if err <= 1.0 or H <= H_min * (1 + 1e-9):
+            if err > 1.0:
+                _at_min(W, T, err)
+            _commit(W, T_kept)   # the step's samples (Richardson: the second half's)
+            T = t_goal
+            W.iv[N_COMM] += points
+            _accepted(W, H)
+            H = min(H_max, max(H_min, H * min(fac_max, max(fac_min, fac))))
+        else:
+            _rollback(W, cp)
+            W.iv[N_REJ] += 1
+            H = max(H_min, H * min(1.0, max(fac_min, fac)))
     return DONE
 
 

@@ -619,10 +619,9 @@ class Master:
                 big, _, it0 = self._macro(T, H)
                 self._restore(cp)  # (an event in the big step is found again by the halves)
                 o1, c1, it1 = self._macro(T, H / 2)
+                self._commit(T, H / 2, o1, c1)   # kept up to an event inside it too
                 if self._stop:
-                    self._commit(T, H / 2, o1, c1)
                     break
-                self._commit(T, H / 2, o1, c1)
                 o2, c2, it2 = self._macro(T + H / 2, H / 2)
                 if self._stop:
                     break
@@ -630,21 +629,7 @@ class Master:
                 n_iter += it0 + it1 + it2
                 max_it = max(max_it, it0, it1, it2)
                 fac = opts.safety * err ** (-1.0 / (k + 2)) if err > 0 else opts.fac_max
-                if err <= 1.0 or H <= opts.H_min * (1 + 1e-9):
-                    if err > 1.0 and not at_min_warned:
-                        at_min_warned = True
-                        self._warn(f"adaptive macro step at its lower limit H_min = {opts.H_min:.3g} s "
-                                   f"at t = {T:.6g} s with error {err:.3g} > 1")
-                    self._commit(T + H / 2, H / 2, o2, c2)
-                    T = t_goal
-                    n_macro += 1
-                    n_comm += 2
-                    h_used.append(H)
-                    H = min(opts.H_max, max(opts.H_min, H * min(opts.fac_max, max(opts.fac_min, fac))))
-                else:
-                    self._restore(cp)
-                    n_rej += 1
-                    H = max(opts.H_min, H * min(1.0, max(opts.fac_min, fac)))
+                what, kept, points = "error", (T + H / 2, H / 2, o2, c2), 2
             else:  # extrapolation defect
                 hist = self._hist_view()
                 out, coeffs, it = self._macro(T, H)
@@ -658,21 +643,22 @@ class Master:
                     fac = 1.0
                 else:
                     fac = opts.safety * err ** (-1.0 / (k + 1)) if err > 0 else opts.fac_max
-                if err <= 1.0 or H <= opts.H_min * (1 + 1e-9):
-                    if err > 1.0 and not at_min_warned:
-                        at_min_warned = True
-                        self._warn(f"adaptive macro step at its lower limit H_min = {opts.H_min:.3g} s "
-                                   f"at t = {T:.6g} s with defect {err:.3g} > 1")
-                    self._commit(T, H, out, coeffs)
-                    T = t_goal
-                    n_macro += 1
-                    n_comm += 1
-                    h_used.append(H)
-                    H = min(opts.H_max, max(opts.H_min, H * min(opts.fac_max, max(opts.fac_min, fac))))
-                else:
-                    self._restore(cp)
-                    n_rej += 1
-                    H = max(opts.H_min, H * min(1.0, max(opts.fac_min, fac)))
+                what, kept, points = "defect", (T, H, out, coeffs), 1
+            if err <= 1.0 or H <= opts.H_min * (1 + 1e-9):
+                if err > 1.0 and not at_min_warned:
+                    at_min_warned = True
+                    self._warn(f"adaptive macro step at its lower limit H_min = {opts.H_min:.3g} s "
+                               f"at t = {T:.6g} s with {what} {err:.3g} > 1")
+                self._commit(*kept)
+                T = t_goal
+                n_macro += 1
+                n_comm += points
+                h_used.append(H)
+                H = min(opts.H_max, max(opts.H_min, H * min(opts.fac_max, max(opts.fac_min, fac))))
+            else:
+                self._restore(cp)
+                n_rej += 1
+                H = max(opts.H_min, H * min(1.0, max(opts.fac_min, fac)))
         if self._stop:
             u = self.by_name[self._stop]
             if getattr(u, "event", None):
