@@ -75,7 +75,8 @@ def test_compiled_loop_equals_the_python_loop(case):
     if case.endswith("lower limit"):
         assert any("lower limit" in w for w in fast.seen)
     if case.startswith("iterated, 1"):
-        assert fast.summary["coupling"]["nonconverged_steps"] > 0 and fast.seen   # and reported alike
+        # reported alike; more than the 64 rows the kernel's table starts with
+        assert fast.summary["coupling"]["nonconverged_steps"] > 64 and fast.seen
 
 
 @pytest.mark.parametrize("name, t_end", [("cycle", 30), ("bench", 5), ("full-throttle", 5)])

@@ -752,7 +752,8 @@ def run(master, t0: float, t_end: float, bps) -> tuple:
     rt = units[0].record_times
     nh0 = len(m._ht[m.order[0]])
     # rows of the history tables: every accepted step (grown when an adaptive step shrinks)
-    N = nh0 + 2 * int(np.ceil((t_end - t0) / min(opts.H, t_end - t0))) + len(bps) + 8
+    N = nh0 + (1 if opts.adaptive == "off" else 2) * int(np.ceil((t_end - t0) / min(opts.H, t_end - t0)))
+    N += len(bps) + 8
     n_s = max(max(m.n_sub.values()), max(m.n_sub_iter.values())) + 1
 
     ui = np.zeros((U, RECOFF + 1), np.int64)
@@ -820,7 +821,7 @@ def run(master, t0: float, t_end: float, bps) -> tuple:
              ns=np.zeros(U, np.int64), pv_t=np.zeros((U, n_s)), pv_v=np.zeros((U, n_s, n_o)),
              pns=np.zeros(U, np.int64), fresh=np.zeros(U, np.int64), C=np.zeros((n_u, K_m)),
              energy=np.zeros((len(names), N)), pending=np.array([m._pending[n] for n in names], float),
-             nonconv=np.zeros((N, 4)), opt=opt, iv=iv, hused=np.array([np.inf, -np.inf]),
+             nonconv=np.zeros((64, 4)), opt=opt, iv=iv, hused=np.array([np.inf, -np.inf]),
              cp_scale=np.zeros((U, n_o)), cp_pending=np.zeros(len(names)), big=np.zeros((U, n_o)),
              atmin=np.zeros(3), fv=np.array([t0, min(opts.H, t_end - t0), min(opts.H, t_end - t0)]))
     W = Work(*[arrays[n] for n in _WORK_FIELDS])
