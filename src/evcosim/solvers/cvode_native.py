@@ -281,7 +281,9 @@ def ccall_i32(typingctx, fn, args):
 def _drive(f_cvode, f_nst, f_maxst, mem, yv, ydata, t_eval, i0, i_end, Y, max_steps, tret, nst):
     """CVode(CV_NORMAL) to each output time ``t_eval[i0:i_end]``; returns
     (last flag, number of rows filled). ``tret``/``nst`` are 1-element buffers.
-    CVODE carries on between calls, so a run in chunks gives the same result."""
+    CVODE carries on between calls, so a run in chunks gives the same result.
+    ``max_steps`` > 0 bounds the steps of the whole run (CVODE's own limit is per
+    call); 0 leaves CVODE's limit as it is."""
     n = Y.shape[1]
     yd = carray(f64_ptr(ydata, 0), n)
     pt = tret.ctypes.data
@@ -289,11 +291,12 @@ def _drive(f_cvode, f_nst, f_maxst, mem, yv, ydata, t_eval, i0, i_end, Y, max_st
     flag = np.int32(0)
     i = i0
     while i < i_end:
-        ccall_i32(f_nst, (mem, pn))
-        rem = max_steps - nst[0]
-        if rem < 1:
-            rem = 1
-        ccall_i32(f_maxst, (mem, rem))
+        if max_steps > 0:
+            ccall_i32(f_nst, (mem, pn))
+            rem = max_steps - nst[0]
+            if rem < 1:
+                rem = 1
+            ccall_i32(f_maxst, (mem, rem))
         flag = ccall_i32(f_cvode, (mem, t_eval[i], yv, pt, np.int32(1)))
         if flag < 0 or flag == 2:
             return flag, i

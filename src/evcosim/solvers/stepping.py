@@ -158,7 +158,7 @@ class CvodeStepper:
         self._set_stop(self._mem, float(t_stop))
         S = self._S
         flag, i = _drive(S.addr["CVode"], S.addr["CVodeGetNumSteps"], S.addr["CVodeSetMaxNumSteps"],
-                         self._mem.value, self._yv, self._ydata, t_outs, i0, i1, Y, 2 ** 62,
+                         self._mem.value, self._yv, self._ydata, t_outs, i0, i1, Y, 0,
                          self._tbuf, self._nbuf)
         self.t = float(self._tbuf[0])
         flag = int(flag)
