@@ -7,7 +7,9 @@ inside the unit; the assembly is the tight-coupling code generation of
 function and the input polynomials are parameters. The integrator comes from the
 registry through :mod:`evcosim.solvers.stepping`: CVODE is carried on across
 communication points, restarted with ``CVodeReInit`` where an input jumps (see
-``restart``); any other integrator is restarted at every step.
+``restart``); any other integrator is restarted at every step. Outputs sampled
+inside a step (``sample_step``) come from the integrator's interpolation. With
+CVODE, the master's compiled loop (:mod:`.compiled`) drives the unit directly.
 
 Signal names: with one subsystem, its own input and output names; with several,
 ``"subsystem.signal"``.

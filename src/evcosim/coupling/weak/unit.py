@@ -12,6 +12,11 @@ points, in the two-phase shape of FMI 2.0 co-simulation (and Chrono's
     unit.get_outputs() -> (n_v,)          outputs at the unit's current time
     unit.get_state() / set_state(s)       rollback (only when unit.can_rollback)
 
+Optional: ``unit.sample_step(T, H, n) -> (times, outputs)`` advances over the
+whole step once and returns the outputs at T + j H / n (j = 1 .. n) without
+stopping its integrator in between; the master uses it for the samples it
+interpolates (else it takes n ``do_step`` calls).
+
 A unit whose ``max_input_order`` is 0 (a plain FMU without input derivatives) is
 fed constant inputs; the master then uses zero-order extrapolation for it.
 ``feedthrough`` lists the (input, output) name pairs with a direct algebraic path,
