@@ -732,12 +732,12 @@ def eligible(master) -> bool:
 
 
 def run(master, t0: float, t_end: float, bps) -> tuple:
-    """The fixed-step loop of ``master.run`` (units set up, histories started);
+    """The loop of ``master.run`` (units set up, histories started);
     leaves the master and its units as the Python loop would. Returns (macro
     steps, communication points, rejected steps, iterations, most iterations in a
     step, [H_min, H_max] used)."""
     from ...solvers.cvode_native import flag_text
-    from .master import CouplingError, CouplingWarning
+    from .master import CouplingError, CouplingWarning, at_limit_text, nonconvergence_text
     import warnings
 
     m, opts = master, master.options
@@ -810,20 +810,20 @@ def run(master, t0: float, t_end: float, bps) -> tuple:
     iv[NH], iv[H0], iv[STOP_UNIT] = nh0, m._h0, -1
     fa = np.array([S.addr[k] for k in ("CVode", "CVodeSetStopTime", "CVodeReInit", *COUNTERS)], np.int64)
     arrays = dict(ui=ui, fl=fl, ff=ff, fa=fa, vbuf=np.zeros((U, max(u._v.size for u in units))),
-             lbuf=np.zeros(1, np.int64), tbuf=np.zeros(1), stepped=stepped, cur=cur,
-             cursave=np.zeros((2, *cur.shape)), ysave=np.zeros((2, U, max(int(ui[:, NX].max()), 1))),
-             tsave=np.zeros((2, U, 2)),
-             coef=np.zeros((U, n_u, K_m)), acc=np.zeros((U, 5), np.int64),
-             links=links, order=np.array([idx[n] for n in m.order], np.int64),
-             refresh=np.array([idx[n] for n in m._refresh], np.int64), bonds=bonds, atol=atol,
-             coupled=coupled, scale=scale, rt=np.ascontiguousarray(rt, float), rec=rec,
-             ht=ht, hv=hv, st_t=np.zeros((U, n_s)), st_v=np.zeros((U, n_s, n_o)),
-             ns=np.zeros(U, np.int64), pv_t=np.zeros((U, n_s)), pv_v=np.zeros((U, n_s, n_o)),
-             pns=np.zeros(U, np.int64), fresh=np.zeros(U, np.int64), C=np.zeros((n_u, K_m)),
-             energy=np.zeros((len(names), N)), pending=np.array([m._pending[n] for n in names], float),
-             nonconv=np.zeros((64, 4)), opt=opt, iv=iv, hused=np.array([np.inf, -np.inf]),
-             cp_scale=np.zeros((U, n_o)), cp_pending=np.zeros(len(names)), big=np.zeros((U, n_o)),
-             atmin=np.zeros(3), fv=np.array([t0, min(opts.H, t_end - t0), min(opts.H, t_end - t0)]))
+                  lbuf=np.zeros(1, np.int64), tbuf=np.zeros(1), stepped=stepped, cur=cur,
+                  cursave=np.zeros((2, *cur.shape)), ysave=np.zeros((2, U, max(int(ui[:, NX].max()), 1))),
+                  tsave=np.zeros((2, U, 2)),
+                  coef=np.zeros((U, n_u, K_m)), acc=np.zeros((U, 5), np.int64),
+                  links=links, order=np.array([idx[n] for n in m.order], np.int64),
+                  refresh=np.array([idx[n] for n in m._refresh], np.int64), bonds=bonds, atol=atol,
+                  coupled=coupled, scale=scale, rt=np.ascontiguousarray(rt, float), rec=rec,
+                  ht=ht, hv=hv, st_t=np.zeros((U, n_s)), st_v=np.zeros((U, n_s, n_o)),
+                  ns=np.zeros(U, np.int64), pv_t=np.zeros((U, n_s)), pv_v=np.zeros((U, n_s, n_o)),
+                  pns=np.zeros(U, np.int64), fresh=np.zeros(U, np.int64), C=np.zeros((n_u, K_m)),
+                  energy=np.zeros((len(names), N)), pending=np.array([m._pending[n] for n in names], float),
+                  nonconv=np.zeros((64, 4)), opt=opt, iv=iv, hused=np.array([np.inf, -np.inf]),
+                  cp_scale=np.zeros((U, n_o)), cp_pending=np.zeros(len(names)), big=np.zeros((U, n_o)),
+                  atmin=np.zeros(3), fv=np.array([t0, min(opts.H, t_end - t0), min(opts.H, t_end - t0)]))
     W = Work(*[arrays[n] for n in _WORK_FIELDS])
     bps = np.asarray(bps, float)
     while (status := run_kernel(W, float(t_end), bps)) == FULL:
@@ -866,16 +866,14 @@ def run(master, t0: float, t_end: float, bps) -> tuple:
     for j in range(min(int(iv[N_NONCONV]), W.nonconv.shape[0])):
         T, H, change, it = W.nonconv[j]
         m._nonconverged.append((T, change))
-        msg = (f"iterated coupling did not converge in the step at t = {T:.6g} s (H = {H:.3g} s): "
-               f"weighted change {change:.3g} > 1 after {int(it)} iterations")
+        msg = nonconvergence_text(T, H, change, it)
         if status == NONCONVERGED:
             raise CouplingError(msg)
         if len(m._nonconverged) <= 5:
             said.append((T, 0, msg))
     if W.atmin[0]:
         what = "error" if opts.adaptive == "richardson" else "defect"
-        said.append((W.atmin[1], 1, f"adaptive macro step at its lower limit H_min = {opts.H_min:.3g} s "
-                                    f"at t = {W.atmin[1]:.6g} s with {what} {W.atmin[2]:.3g} > 1"))
+        said.append((W.atmin[1], 1, at_limit_text(opts.H_min, W.atmin[1], what, W.atmin[2])))
     for _, _, msg in sorted(said, key=lambda x: x[:2]):
         m.warnings.append(msg)
         warnings.warn(msg, CouplingWarning, stacklevel=4)

@@ -81,6 +81,16 @@ class CouplingError(EvcosimError):
     """The coupling could not proceed (iteration not converged when asked to stop)."""
 
 
+def nonconvergence_text(T, H, change, iterations) -> str:
+    return (f"iterated coupling did not converge in the step at t = {T:.6g} s (H = {H:.3g} s): "
+            f"weighted change {change:.3g} > 1 after {int(iterations)} iterations")
+
+
+def at_limit_text(H_min, T, what, err) -> str:
+    return (f"adaptive macro step at its lower limit H_min = {H_min:.3g} s at t = {T:.6g} s "
+            f"with {what} {err:.3g} > 1")
+
+
 @dataclass(frozen=True)
 class PowerBond:
     """A power bond across the coupling: ``effort`` and ``flow`` name the two
@@ -446,8 +456,7 @@ class Master:
         while not self._stop:
             if it >= opts.max_iterations:
                 self._nonconverged.append((T, change))
-                msg = (f"iterated coupling did not converge in the step at t = {T:.6g} s (H = {H:.3g} s): "
-                       f"weighted change {change:.3g} > 1 after {it} iterations")
+                msg = nonconvergence_text(T, H, change, it)
                 if opts.on_nonconvergence == "error":
                     raise CouplingError(msg)
                 if len(self._nonconverged) <= 5:
@@ -647,8 +656,7 @@ class Master:
             if err <= 1.0 or H <= opts.H_min * (1 + 1e-9):
                 if err > 1.0 and not at_min_warned:
                     at_min_warned = True
-                    self._warn(f"adaptive macro step at its lower limit H_min = {opts.H_min:.3g} s "
-                               f"at t = {T:.6g} s with {what} {err:.3g} > 1")
+                    self._warn(at_limit_text(opts.H_min, T, what, err))
                 self._commit(*kept)
                 T = t_goal
                 n_macro += 1
