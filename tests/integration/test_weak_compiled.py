@@ -97,7 +97,8 @@ def test_compiled_loop_stops_where_the_python_loop_does(settings):
     assert_same(fast, slow)
 
 
-def test_the_compiled_loop_serves_native_cvode_units_only():
+def masters(**kw):
+    """A factory of masters over the pedal-cycle partition with WeakOptions ``kw``."""
     from evcosim.coupling.weak.scenario import build_units, weak_options
     from evcosim.scenarios.build import build_model
     from evcosim.scenarios.loader import load_scenario
@@ -106,13 +107,35 @@ def test_the_compiled_loop_serves_native_cvode_units_only():
     model = build_model(load_scenario("pedal-cycle", ['scenario.coupling="weak"']))
     opts = solver_options(model.config, model.input_spacing)
 
-    def master(**kw):
+    def master(**more):
         units, conns, bonds, atol = build_units(model, opts, "cvode-bdf")
         wo = weak_options(model.config)
-        for k, v in kw.items():
+        wo.bonds, wo.atol = bonds, atol
+        for k, v in {**kw, **more}.items():
             setattr(wo, k, v)
-        m = Master(units, conns, wo)
-        for u in units:
+        return Master(units, conns, wo)
+
+    return master, model
+
+
+@pytest.mark.parametrize("loop", [True, False])
+def test_both_loops_report_progress_without_changing_the_result(loop):
+    master, model = masters(compiled=loop, H=0.05)
+    seen = []
+    quiet = master().run(0.0, model.t_end, record_times=model.t_eval)
+    told = master().run(0.0, model.t_end, record_times=model.t_eval, progress=seen.append)
+    assert np.array_equal(quiet.t, told.t)
+    for n in quiet.outputs:
+        assert np.array_equal(quiet.outputs[n], told.outputs[n])
+    assert 40 <= len(seen) <= 60 and np.all(np.diff(seen) > 0) and seen[-1] < model.t_end
+
+
+def test_the_compiled_loop_serves_native_cvode_units_only():
+    factory, _ = masters()
+
+    def master(**kw):
+        m = factory(**kw)
+        for u in m.units:
             u.setup(0.0)
         return m
 

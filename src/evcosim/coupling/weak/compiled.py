@@ -65,7 +65,7 @@ OFF, RICHARDSON, DEFECT = 0, 1, 2
 # schemes / sweep modes
 JACOBI, GAUSS_SEIDEL, ITERATED = 0, 1, 2
 # kernel status
-DONE, STOPPED, NONCONVERGED, REINIT_FAILED, FULL = 0, 1, 2, 3, 4
+DONE, STOPPED, NONCONVERGED, REINIT_FAILED, FULL, PAUSED = 0, 1, 2, 3, 4, 5
 
 _WORK_FIELDS = [
     "ui", "fl", "ff", "fa", "vbuf", "lbuf", "tbuf",
@@ -580,10 +580,11 @@ def _accepted(W, H):
 
 
 @njit(cache=True)
-def run_kernel(W, t_end, bps):
+def run_kernel(W, t_end, bps, t_pause):
     """Master.run's loop from W.fv (T, H, H_want) and W.iv[IB] (set-up done) to
-    t_end; returns the status (DONE, STOPPED, NONCONVERGED, REINIT_FAILED, or FULL
-    with the place saved when a table needs more rows)."""
+    t_end; returns the status (DONE, STOPPED, NONCONVERGED, REINIT_FAILED, or, with
+    the place saved, FULL when a table needs more rows and PAUSED once T >= t_pause
+    for a progress report)."""
     adapt = int(W.opt[O_ADAPT])
     kmax = int(W.opt[O_KMAX])
     H_min, H_max = W.opt[O_HMIN], W.opt[O_HMAX]
@@ -592,11 +593,12 @@ def run_kernel(W, t_end, bps):
     T, H, H_want = W.fv[T_AT], W.fv[H_AT], W.fv[H_WANT]
     ib = W.iv[IB]
     while T < t_end - eps:
-        if (W.iv[NH] + 3 > W.ht.size or W.iv[N_ENERGY] + 3 > W.energy.shape[1]
-                or W.iv[N_NONCONV] + 3 > W.nonconv.shape[0]):
+        full = (W.iv[NH] + 3 > W.ht.size or W.iv[N_ENERGY] + 3 > W.energy.shape[1]
+                or W.iv[N_NONCONV] + 3 > W.nonconv.shape[0])
+        if full or T >= t_pause:
             W.fv[T_AT], W.fv[H_AT] = T, H
             W.iv[IB] = ib
-            return FULL
+            return FULL if full else PAUSED
         while ib < bps.size and bps[ib] <= T + eps:
             if abs(bps[ib] - T) <= eps:   # on a breakpoint: the history restarts here
                 W.iv[H0] = W.iv[NH] - 1
@@ -731,8 +733,9 @@ def eligible(master) -> bool:
             and all(isinstance(u, NativeUnit) and isinstance(u._stepper, CvodeStepper) for u in master.units))
 
 
-def run(master, t0: float, t_end: float, bps) -> tuple:
-    """The loop of ``master.run`` (units set up, histories started);
+def run(master, t0: float, t_end: float, bps, progress=None) -> tuple:
+    """The loop of ``master.run`` (units set up, histories started), telling
+    ``progress(t)`` the time reached about every 2 % of the run;
     leaves the master and its units as the Python loop would. Returns (macro
     steps, communication points, rejected steps, iterations, most iterations in a
     step, [H_min, H_max] used)."""
@@ -826,9 +829,15 @@ def run(master, t0: float, t_end: float, bps) -> tuple:
                   atmin=np.zeros(3), fv=np.array([t0, min(opts.H, t_end - t0), min(opts.H, t_end - t0)]))
     W = Work(*[arrays[n] for n in _WORK_FIELDS])
     bps = np.asarray(bps, float)
-    while (status := run_kernel(W, float(t_end), bps)) == FULL:
-        arrays = _grown(arrays)
-        W = Work(*[arrays[n] for n in _WORK_FIELDS])
+    every = (t_end - t0) / 50
+    t_pause = t0 + every if progress is not None else np.inf
+    while (status := run_kernel(W, float(t_end), bps, t_pause)) in (FULL, PAUSED):
+        if status == FULL:
+            arrays = _grown(arrays)
+            W = Work(*[arrays[n] for n in _WORK_FIELDS])
+        else:
+            progress(float(arrays["fv"][T_AT]))
+            t_pause = arrays["fv"][T_AT] + every
     W = SimpleNamespace(**arrays)   # the same arrays, read from Python
     ht, hv = W.ht, W.hv
 

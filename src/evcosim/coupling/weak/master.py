@@ -551,9 +551,10 @@ class Master:
         return err / (2 ** (k + 1) - 1)
 
     # --- the run ------------------------------------------------------------------
-    def run(self, t0: float, t_end: float, record_times=None) -> WeakResult:
+    def run(self, t0: float, t_end: float, record_times=None, progress=None) -> WeakResult:
         """Co-simulate from ``t0`` to ``t_end``. ``record_times`` are handed to units
-        that record their state (native units) at those times."""
+        that record their state (native units) at those times; ``progress(t)``, when
+        given, is told the time reached about every 2 % of the run."""
         opts = self.options
         wall0 = time.perf_counter()
         if opts.adaptive != "off" and not all(u.can_rollback for u in self.units):
@@ -596,10 +597,15 @@ class Master:
         eps = 1e-12 * max(1.0, abs(t_end))
         at_min_warned = False
         H_want = H
+        every = (t_end - t0) / 50
+        t_note = t0 + every if progress is not None else math.inf
         if compiled.eligible(self):
-            n_macro, n_comm, n_rej, n_iter, max_it, h_used = compiled.run(self, t0, t_end, bps)
+            n_macro, n_comm, n_rej, n_iter, max_it, h_used = compiled.run(self, t0, t_end, bps, progress)
             T = t_end  # nothing left for the Python loop
         while T < t_end - eps:
+            if T >= t_note:
+                progress(T)
+                t_note = T + every
             while ib < len(bps) and bps[ib] <= T + eps:
                 if abs(bps[ib] - T) <= eps:  # on a breakpoint: the history restarts here
                     self._h0 = len(self._ht[self.order[0]]) - 1

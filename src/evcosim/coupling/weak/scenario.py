@@ -94,7 +94,7 @@ def run_weak(model, method: str, options: SolverOptions):
     if model.config["coupling"]["breakpoints"]:
         wo.breakpoints = tuple(driver_breakpoints(model))
     master = Master(units, conns, wo)
-    wr = master.run(0.0, model.t_end, record_times=model.t_eval)
+    wr = master.run(0.0, model.t_end, record_times=model.t_eval, progress=options.progress)
     asm = model.assembly
     m = model.t_eval.size
     cols = {n: j for j, n in enumerate(asm.state_names)}
