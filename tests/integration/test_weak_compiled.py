@@ -7,6 +7,7 @@ step controls and stops.
 """
 
 import warnings
+from unittest import mock
 
 import numpy as np
 import pytest
@@ -41,13 +42,15 @@ CASES = {
 
 
 def both(name, settings):
-    """The run with the compiled and with the Python loop; the warnings each gave
-    must be the same too."""
+    """The run with the compiled and with the Python loop (checked to be the ones
+    that ran); the warnings each gave must be the same too."""
     out = []
     for flag in ("true", "false"):
-        with warnings.catch_warnings(record=True) as seen:
+        with warnings.catch_warnings(record=True) as seen, \
+                mock.patch.object(compiled, "run", wraps=compiled.run) as loop:
             warnings.simplefilter("always", CouplingWarning)
             out.append(simulate(name, settings + [f"coupling.compiled={flag}"]))
+        assert loop.called == (flag == "true")
         out[-1].seen = [str(w.message) for w in seen if w.category is CouplingWarning]
     assert out[0].seen == out[1].seen
     return out
@@ -123,7 +126,9 @@ def test_both_loops_report_progress_without_changing_the_result(loop):
     master, model = masters(compiled=loop, H=0.05)
     seen = []
     quiet = master().run(0.0, model.t_end, record_times=model.t_eval)
-    told = master().run(0.0, model.t_end, record_times=model.t_eval, progress=seen.append)
+    with mock.patch.object(compiled, "run", wraps=compiled.run) as kernel:
+        told = master().run(0.0, model.t_end, record_times=model.t_eval, progress=seen.append)
+    assert kernel.called == loop
     assert np.array_equal(quiet.t, told.t)
     for n in quiet.outputs:
         assert np.array_equal(quiet.outputs[n], told.outputs[n])
