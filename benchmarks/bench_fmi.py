@@ -108,8 +108,8 @@ def main(argv=None):
         print(f"FMU export (both): {time.perf_counter() - t0:.2f} s; native units and FMU engines: "
               f"NativeUnit, cvode-bdf, rtol 1e-8; t_end {args.t_end:g} s, full-throttle; "
               f"the project's master, input order 0\n")
-        print(f"| FMUs | scheme | H [s] | steps | wall [s] | per step [us] | extra per FMU step [us] "
-              f"| max rel. diff. |")
+        print("| FMUs | scheme | H [s] | steps | wall [s] | per step [us] | extra per FMU step [us] "
+              "| max rel. diff. |")
         print("|---|---|---:|---:|---:|---:|---:|---:|")
         for H in (float(h) for h in args.steps.split(",")):
             for scheme in ("gauss-seidel", "jacobi"):

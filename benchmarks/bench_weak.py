@@ -93,7 +93,7 @@ def main(argv=None):
           f"wall {t_tight * 1e3:.1f} ms, {tight.summary['solver']['n_steps']} steps")
     print(f"{'scheme':44s} {'H [s]':>9s} {'error':>10s} {'points':>7s} {'wall [ms]':>10s} "
           f"{'tight [ms]':>10s} {'x tight':>8s}")
-    rows, found_H = [], []
+    rows = []
     for label, settings in SCHEMES:
         weak = ['scenario.coupling="weak"'] + settings
         adaptive = any("adaptive" in s for s in settings)

@@ -7,7 +7,7 @@ import pytest
 
 from evcosim.cli import main
 from evcosim.errors import ConfigError
-from evcosim.fmi.cosim import cosimulate, load_connection_file, native_unit
+from evcosim.fmi.cosim import cosimulate, native_unit
 
 CONNECTIONS = [("vehicle.omega_axle", "powertrain.omega_axle"), ("powertrain.T_axle", "vehicle.T_axle"),
                ("powertrain.T_brake_front", "vehicle.T_brake_front"),

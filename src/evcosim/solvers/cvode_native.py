@@ -372,6 +372,81 @@ def callbacks(rhs, events):
     return hit[1], hit[2]
 
 
+# --- one CVODE memory --------------------------------------------------------------
+
+class CvodeMemory:
+    """A CVODE memory and what it owns (context, state and tolerance vectors, dense
+    matrix and linear solver), set up with the suite's settings: the callbacks and
+    user data, ``rtol`` with per-state ``atol`` (n,), first and largest step, root
+    functions, and the ``extra`` settings ``(name, call(mem) -> flag)`` of the
+    caller. Used by the solver and by the carried-on stepper of co-simulation.
+    ``y``/``ydata``: the state vector and its data address; ``close()`` frees all
+    (idempotent). A setting refused is a ConfigError naming it."""
+
+    def __init__(self, S, method: int, name: str, rhs_addr, ev_addr, n_events: int, t0: float,
+                 y0, ud, atol, options: SolverOptions, extra=()):
+        self.S = S
+        self.ctx, self.mem = _vp(), _vp()
+        self.y = self.av = self.A = self.LS = None
+        n = int(y0.size)
+        try:
+            if S.SUNContext_Create(0, ctypes.byref(self.ctx)) != 0:
+                raise RuntimeError("SUNContext_Create failed")
+            S.SUNContext_ClearErrHandlers(self.ctx)  # failures are reported by their flags
+            self.y = S.N_VNew_Serial(n, self.ctx)
+            self.av = S.N_VNew_Serial(n, self.ctx)
+            if not self.y or not self.av:
+                raise MemoryError("N_VNew_Serial failed")
+            self.ydata = S.N_VGetArrayPointer(self.y)
+            ctypes.memmove(self.ydata, np.ascontiguousarray(y0, dtype=np.float64).ctypes.data, 8 * n)
+            ctypes.memmove(S.N_VGetArrayPointer(self.av), atol.ctypes.data, 8 * n)
+            self.mem = _vp(S.CVodeCreate(method, self.ctx))
+            if not self.mem.value:
+                raise MemoryError("CVodeCreate failed")
+            self.A = S.SUNDenseMatrix(n, n, self.ctx)
+            self.LS = S.SUNLinSol_Dense(self.y, self.A, self.ctx) if self.A else None
+            if not self.LS:
+                raise MemoryError("dense matrix or linear solver creation failed")
+            mem = self.mem
+            calls = [("CVodeInit", S.CVodeInit(mem, rhs_addr, float(t0), self.y)),
+                     ("CVodeSetUserData", S.CVodeSetUserData(mem, ud.ctypes.data)),
+                     ("CVodeSVtolerances", S.CVodeSVtolerances(mem, float(options.rtol), self.av)),
+                     ("CVodeSetLinearSolver", S.CVodeSetLinearSolver(mem, self.LS, self.A)),
+                     ("CVodeSetMaxHnilWarns", S.CVodeSetMaxHnilWarns(mem, -1))]
+            if options.first_step:
+                calls.append(("CVodeSetInitStep", S.CVodeSetInitStep(mem, float(options.first_step))))
+            if options.max_step:
+                calls.append(("CVodeSetMaxStep", S.CVodeSetMaxStep(mem, float(options.max_step))))
+            if n_events:
+                calls.append(("CVodeRootInit", S.CVodeRootInit(mem, n_events, ev_addr)))
+            calls += [(what, call(mem)) for what, call in extra]
+            for what, flag in calls:
+                if flag != 0:
+                    raise ConfigError(f"{name}: {what} refused the input ({flag_text(flag)})", key="solver")
+        except BaseException:
+            self.close()
+            raise
+
+    def close(self) -> None:
+        S = self.S
+        if self.mem is not None and self.mem.value:
+            S.CVodeFree(ctypes.byref(self.mem))
+        if self.LS:
+            S.SUNLinSolFree(self.LS)
+            self.LS = None
+        if self.A:
+            S.SUNMatDestroy(self.A)
+            self.A = None
+        for attr in ("y", "av"):
+            v = getattr(self, attr)
+            if v:
+                S.N_VDestroy(v)
+                setattr(self, attr, None)
+        if self.ctx is not None and self.ctx.value:
+            S.SUNContext_Free(ctypes.byref(self.ctx))
+            self.ctx = None
+
+
 # --- the solver -------------------------------------------------------------------
 
 class NativeCvodeSolver:
@@ -405,42 +480,11 @@ class NativeCvodeSolver:
         # a step below a few ulps of t cannot advance time: fail there instead of
         # grinding through max_steps (the suite's own integrators stop there too)
         hmin = 16.0 * np.finfo(float).eps * max(abs(t0), abs(t_end))
-        ctx, y, av, A, LS, mem = _vp(), None, None, None, None, _vp()
+        cv = CvodeMemory(S, self.method, self.name, rhs_addr, ev_addr, ne, t0, problem.y0, ud, atol,
+                         options, extra=[("CVodeSetStopTime", lambda mem: S.CVodeSetStopTime(mem, t_end)),
+                                         ("CVodeSetMinStep", lambda mem: S.CVodeSetMinStep(mem, hmin))])
+        mem, y, ydata = cv.mem, cv.y, cv.ydata
         try:
-            if S.SUNContext_Create(0, ctypes.byref(ctx)) != 0:
-                raise RuntimeError("SUNContext_Create failed")
-            S.SUNContext_ClearErrHandlers(ctx)  # failures are reported by their flags
-            y = S.N_VNew_Serial(n, ctx)
-            av = S.N_VNew_Serial(n, ctx)
-            if not y or not av:
-                raise MemoryError("N_VNew_Serial failed")
-            ydata = S.N_VGetArrayPointer(y)
-            ctypes.memmove(ydata, problem.y0.ctypes.data, 8 * n)
-            ctypes.memmove(S.N_VGetArrayPointer(av), atol.ctypes.data, 8 * n)
-            mem = _vp(S.CVodeCreate(self.method, ctx))
-            if not mem.value:
-                raise MemoryError("CVodeCreate failed")
-            A = S.SUNDenseMatrix(n, n, ctx)
-            LS = S.SUNLinSol_Dense(y, A, ctx) if A else None
-            if not LS:
-                raise MemoryError("dense matrix or linear solver creation failed")
-            calls = [("CVodeInit", S.CVodeInit(mem, rhs_addr, t0, y)),
-                     ("CVodeSetUserData", S.CVodeSetUserData(mem, ud.ctypes.data)),
-                     ("CVodeSVtolerances", S.CVodeSVtolerances(mem, float(options.rtol), av)),
-                     ("CVodeSetLinearSolver", S.CVodeSetLinearSolver(mem, LS, A)),
-                     ("CVodeSetStopTime", S.CVodeSetStopTime(mem, t_end)),
-                     ("CVodeSetMinStep", S.CVodeSetMinStep(mem, hmin)),
-                     ("CVodeSetMaxHnilWarns", S.CVodeSetMaxHnilWarns(mem, -1))]
-            if options.first_step:
-                calls.append(("CVodeSetInitStep", S.CVodeSetInitStep(mem, float(options.first_step))))
-            if options.max_step:
-                calls.append(("CVodeSetMaxStep", S.CVodeSetMaxStep(mem, float(options.max_step))))
-            if ne:
-                calls.append(("CVodeRootInit", S.CVodeRootInit(mem, ne, ev_addr)))
-            for what, flag in calls:
-                if flag != 0:
-                    raise ConfigError(f"{self.name}: {what} refused the input "
-                                      f"({flag_text(flag)})", key="solver")
             tret = np.zeros(1)
             nst = np.zeros(1, dtype=np.int64)
             # with a progress callback the output loop runs in chunks (same result)
@@ -465,17 +509,7 @@ class NativeCvodeSolver:
                 S.CVodeGetRootInfo(mem, info)
                 root = next((k for k in range(ne) if info[k] != 0), 0)
         finally:
-            if mem.value:
-                S.CVodeFree(ctypes.byref(mem))
-            if LS:
-                S.SUNLinSolFree(LS)
-            if A:
-                S.SUNMatDestroy(A)
-            for v in (y, av):
-                if v:
-                    S.N_VDestroy(v)
-            if ctx.value:
-                S.SUNContext_Free(ctypes.byref(ctx))
+            cv.close()
         stats.wall_time_s = time.perf_counter() - wall0
         if flag == CV_ROOT_RETURN:
             while n_out > n_pre and t_eval[n_out - 1] >= t_r:  # rows at the event come after it

@@ -38,12 +38,10 @@ import ctypes
 
 import numpy as np
 
-from ..errors import ConfigError
 from .base import OdeProblem, SolverOptions, SolverStats
 
 OK, EVENT, FAILED = 0, 1, -1
 
-_vp = ctypes.c_void_p
 
 
 class CvodeStepper:
@@ -73,39 +71,13 @@ class CvodeStepper:
         self._ud = np.concatenate([[n, problem.p.size, ne], problem.p]).astype(np.float64)
         self.p = self._ud[3:]
         atol = np.ascontiguousarray(options.atol * problem.atol, dtype=np.float64)
-        self._ctx, self._mem = _vp(), _vp()
-        self._yv = self._av = self._A = self._LS = None
-        if S.SUNContext_Create(0, ctypes.byref(self._ctx)) != 0:
-            raise RuntimeError("SUNContext_Create failed")
-        S.SUNContext_ClearErrHandlers(self._ctx)
-        self._yv = S.N_VNew_Serial(n, self._ctx)
-        self._av = S.N_VNew_Serial(n, self._ctx)
-        self._ydata = S.N_VGetArrayPointer(self._yv)
-        self.y = np.ctypeslib.as_array((ctypes.c_double * n).from_address(self._ydata))
-        self.y[:] = problem.y0
-        ctypes.memmove(S.N_VGetArrayPointer(self._av), atol.ctypes.data, 8 * n)
-        self._mem = _vp(S.CVodeCreate(cn.CV_BDF if method == "cvode-bdf" else cn.CV_ADAMS, self._ctx))
-        self._A = S.SUNDenseMatrix(n, n, self._ctx)
-        self._LS = S.SUNLinSol_Dense(self._yv, self._A, self._ctx)
         self.t = float(problem.t0)
-        self._hmin_scale = 16.0 * np.finfo(float).eps
-        calls = [("CVodeInit", S.CVodeInit(self._mem, rhs_addr, self.t, self._yv)),
-                 ("CVodeSetUserData", S.CVodeSetUserData(self._mem, self._ud.ctypes.data)),
-                 ("CVodeSVtolerances", S.CVodeSVtolerances(self._mem, float(options.rtol), self._av)),
-                 ("CVodeSetLinearSolver", S.CVodeSetLinearSolver(self._mem, self._LS, self._A)),
-                 ("CVodeSetMaxHnilWarns", S.CVodeSetMaxHnilWarns(self._mem, -1)),
-                 ("CVodeSetMaxNumSteps", S.CVodeSetMaxNumSteps(self._mem, int(min(options.max_steps, 2**31 - 1))))]
-        if options.first_step:
-            calls.append(("CVodeSetInitStep", S.CVodeSetInitStep(self._mem, float(options.first_step))))
-        if options.max_step:
-            calls.append(("CVodeSetMaxStep", S.CVodeSetMaxStep(self._mem, float(options.max_step))))
-        if ne:
-            calls.append(("CVodeRootInit", S.CVodeRootInit(self._mem, ne, ev_addr)))
-        for what, flag in calls:
-            if flag != 0:
-                self.close()
-                raise ConfigError(f"{method}: {what} refused the input ({self._flag_text(flag)})",
-                                  key="solver")
+        max_steps = int(min(options.max_steps, 2**31 - 1))
+        self._cv = cn.CvodeMemory(S, cn.CV_BDF if method == "cvode-bdf" else cn.CV_ADAMS, method,
+                                  rhs_addr, ev_addr, ne, self.t, problem.y0, self._ud, atol, options,
+                                  extra=[("CVodeSetMaxNumSteps", lambda mem: S.CVodeSetMaxNumSteps(mem, max_steps))])
+        self._mem, self._yv, self._ydata = self._cv.mem, self._cv.y, self._cv.ydata
+        self.y = np.ctypeslib.as_array((ctypes.c_double * n).from_address(self._ydata))
         self._tret = ctypes.c_double(self.t)
         self._cvode = S.CVode
         self._set_stop = S.CVodeSetStopTime
@@ -182,25 +154,10 @@ class CvodeStepper:
         return SolverStats(n_steps=c[0], n_rejected=c[1], n_rhs=c[2], n_jac=c[3], n_lu=c[4])
 
     def close(self) -> None:
-        S = self._S
-        if self._mem is not None and self._mem.value:
-            S.CVodeFree(ctypes.byref(self._mem))
-        if self._LS:
-            S.SUNLinSolFree(self._LS)
-            self._LS = None
-        if self._A:
-            S.SUNMatDestroy(self._A)
-            self._A = None
-        for attr in ("_yv", "_av"):
-            v = getattr(self, attr)
-            if v:
-                if attr == "_yv":
-                    self.y = self.y.copy()  # the view dies with the vector
-                S.N_VDestroy(v)
-                setattr(self, attr, None)
-        if self._ctx is not None and self._ctx.value:
-            S.SUNContext_Free(ctypes.byref(self._ctx))
-            self._ctx = None
+        if getattr(self, "_cv", None) is not None:
+            self.y = self.y.copy()  # the view dies with the vector
+            self._cv.close()
+            self._cv = None
 
     def __del__(self):
         try:

@@ -5,7 +5,7 @@ closed-loop model agreeing with the same mechanism built as an open chain."""
 import numpy as np
 import pytest
 
-from evcosim.multibody import Body, Cut, Joint, Model, MultibodySystem
+from evcosim.multibody import Cut, Joint, Model, MultibodySystem
 from evcosim.multibody import examples as ex
 from _mbtools import run
 
