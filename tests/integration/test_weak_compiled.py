@@ -61,10 +61,13 @@ def assert_same(fast, slow):
     assert np.array_equal(fast.t, slow.t)
     for k in slow.columns:
         assert np.array_equal(fast[k], slow[k], equal_nan=True), k
-    cf, cs = dict(fast.summary["coupling"]), dict(slow.summary["coupling"])
-    cf.pop("master_wall_time_s")
-    cs.pop("master_wall_time_s")
-    assert cf == cs
+    assert counts(fast.summary["coupling"]) == counts(slow.summary["coupling"])
+
+
+def counts(block: dict) -> dict:
+    """The coupling summary without its wall times (which no test compares)."""
+    return {k: counts(v) if isinstance(v, dict) else v for k, v in block.items()
+            if not k.endswith("wall_time_s")}
 
 
 @pytest.mark.parametrize("case", CASES)

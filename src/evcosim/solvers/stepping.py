@@ -42,6 +42,12 @@ from .base import OdeProblem, SolverOptions, SolverStats
 
 OK, EVENT, FAILED = 0, 1, -1
 
+#: CVODE's counters read into the statistics: steps, error-test and nonlinear
+#: failures (rejected), rhs and linear-solver rhs evaluations, Jacobians, LU setups
+COUNTERS = ("CVodeGetNumSteps", "CVodeGetNumErrTestFails", "CVodeGetNumNonlinSolvConvFails",
+            "CVodeGetNumRhsEvals", "CVodeGetNumLinRhsEvals", "CVodeGetNumJacEvals",
+            "CVodeGetNumLinSolvSetups")
+
 
 
 class CvodeStepper:
@@ -117,9 +123,7 @@ class CvodeStepper:
     def _counts(self) -> list:
         S, mem, out = self._S, self._mem, self._long
         vals = []
-        for name in ("CVodeGetNumSteps", "CVodeGetNumErrTestFails", "CVodeGetNumNonlinSolvConvFails",
-                     "CVodeGetNumRhsEvals", "CVodeGetNumLinRhsEvals", "CVodeGetNumJacEvals",
-                     "CVodeGetNumLinSolvSetups"):
+        for name in COUNTERS:
             vals.append(out.value if getattr(S, name)(mem, ctypes.byref(out)) == 0 else 0)
         return [vals[0], vals[1] + vals[2], vals[3] + vals[4], vals[5], vals[6]]
 

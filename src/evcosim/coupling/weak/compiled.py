@@ -17,7 +17,7 @@ order and the same arithmetic:
   the input polynomials written into the unit's parameters, ``CVode`` to each
   output time inside the step (states recorded) and to the step's end under a
   stop time, the outputs through the unit's compiled output function;
-* extrapolation / interpolation fits of :func:`.polynomial.fit_scalar`, the
+* extrapolation / interpolation fits (:mod:`.polynomial`, shared with the Python loop), the
   re-read of outputs with feedthrough, the power-bond energy booking and the
   NEPCE correction.
 
@@ -40,6 +40,8 @@ from numba import carray, njit, types
 from numba.experimental import structref
 
 from ...solvers.cvode_native import ccall_i32, f64_ptr
+from ...solvers.stepping import COUNTERS
+from .polynomial import fit, power_integral, value
 
 # columns of the per-unit integer table Work.ui
 MEM, YV, YDATA, UD, NX, NP, OUTF, NV, VSKIP, NO, TAT, C0, K, NU, NSUB, NSUBIT, RESTART, RECOFF = range(18)
@@ -49,10 +51,7 @@ JUMPTOL, TSTEP, TRET = range(3)
 # save slots of Work.ysave/cursave/tsave: the iterated step's, the adaptive step's checkpoint
 ITERATE_SLOT, CHECKPOINT_SLOT = 0, 1
 # Work.fa: library function addresses
-F_CVODE, F_SETSTOP, F_REINIT, F_COUNTS = 0, 1, 2, 3      # F_COUNTS .. F_COUNTS + 6: the getters
-COUNTERS = ("CVodeGetNumSteps", "CVodeGetNumErrTestFails", "CVodeGetNumNonlinSolvConvFails",
-            "CVodeGetNumRhsEvals", "CVodeGetNumLinRhsEvals", "CVodeGetNumJacEvals",
-            "CVodeGetNumLinSolvSetups")
+F_CVODE, F_SETSTOP, F_REINIT, F_COUNTS = 0, 1, 2, 3      # F_COUNTS ..: stepping.COUNTERS
 # Work.iv: run-wide integers
 NH, H0, STOP_UNIT, N_MACRO, N_ITER, MAX_IT, N_NONCONV, N_ENERGY, STATUS, N_COMM, N_REJ, IB = range(12)
 # Work.fv: where the loop is (it returns FULL when the history tables need more rows)
@@ -157,9 +156,7 @@ def _set_inputs(W, u, T, C, kc):
             s = T - W.ff[u, TSTEP]
             tol = W.ff[u, JUMPTOL]
             for i in range(nu):
-                uo = W.stepped[u, i, Ku - 1]
-                for j in range(Ku - 2, -1, -1):
-                    uo = uo * s + W.stepped[u, i, j]
+                uo = value(W.stepped[u, i, :Ku], s)
                 if abs(C[i, 0] - uo) > tol * (1.0 + abs(uo)):
                     W.fl[u, PENDING] = 1
     p = _p(W, u)
@@ -280,30 +277,9 @@ def _restore(W, u, slot):
 
 
 @njit(cache=True, inline="always")
-def _fit(s, v, m, order, out):
-    """polynomial.fit_scalar into out[0:k+1] (same arithmetic)."""
-    k = min(order, m - 1)
-    if k == 0:
-        out[0] = v[m - 1]
-        return
-    if m == k + 1:
-        i0, i1, i2 = 0, 1, 2
-    else:
-        i0 = 0
-        i1 = int(np.rint(1 * (m - 1) / k))
-        i2 = int(np.rint(2 * (m - 1) / k)) if k == 2 else 0
-    if k == 1:
-        d = (v[i1] - v[i0]) / (s[i1] - s[i0])
-        out[0] = v[i1] - d * s[i1]
-        out[1] = d
-        return
-    s0, s1, s2 = s[i0], s[i1], s[i2]
-    d01 = (v[i1] - v[i0]) / (s1 - s0)
-    d12 = (v[i2] - v[i1]) / (s2 - s1)
-    d = (d12 - d01) / (s2 - s0)
-    out[0] = v[i2] - d12 * s2 + d * s2 * s1
-    out[1] = d12 - d * (s2 + s1)
-    out[2] = d
+def _weight(W, u, i, value_, rtol):
+    """Master._weights for output i of unit u: atol + rtol max(scale, |value|)."""
+    return W.atol[u, i] + rtol * max(W.scale[u, i], abs(value_))
 
 
 @njit(cache=True)
@@ -335,7 +311,7 @@ def _coeffs(W, u, T, H):
             for j in range(m):
                 s[j] = W.ht[a + j] - T
                 v[j] = W.hv[su, a + j, so]
-        _fit(s, v, m, order, C[ti])
+        fit(s, v, m, order, C[ti])
     if W.opt[O_NEPCE] != 0.0:
         for b in range(W.bonds.shape[0]):
             le, lf = W.bonds[b, 0], W.bonds[b, 1]
@@ -439,7 +415,7 @@ def _iterate(W, T, H, col):
             for i in range(W.coupled.shape[1]):
                 if not W.coupled[u, i]:
                     continue
-                w = W.atol[u, i] + W.opt[O_ITTOL] * max(W.scale[u, i], abs(W.st_v[u, m - 1, i]))
+                w = _weight(W, u, i, W.st_v[u, m - 1, i], W.opt[O_ITTOL])
                 for j in range(m):
                     change = max(change, abs(W.st_v[u, j, i] - W.pv_v[u, j, i]) / w)
         if change <= 1.0:
@@ -479,14 +455,6 @@ def _macro(W, T, H):
     return it
 
 
-@njit(cache=True, inline="always")
-def _value(c, s):
-    acc = 0.0
-    for j in range(c.size - 1, -1, -1):
-        acc = acc * s + c[j]
-    return acc
-
-
 @njit(cache=True)
 def _commit(W, T):
     nh = W.iv[NH]
@@ -506,19 +474,10 @@ def _commit(W, T):
         le, lf = W.bonds[b, 0], W.bonds[b, 1]
         ua, oa = W.links[le, 0], W.links[le, 1]     # effort source and its output
         ub, ob = W.links[lf, 0], W.links[lf, 1]     # flow source
-        cf = W.coef[W.links[lf, 2], W.links[lf, 3]]
-        ce = W.coef[W.links[le, 2], W.links[le, 3]]
-        da = 0.0
-        for j in range(W.ns[ua] - 1):
-            y0 = W.st_v[ua, j, oa] * _value(cf, W.st_t[ua, j] - T)
-            y1 = W.st_v[ua, j + 1, oa] * _value(cf, W.st_t[ua, j + 1] - T)
-            da += 0.5 * (y1 + y0) * (W.st_t[ua, j + 1] - W.st_t[ua, j])
-        db = 0.0
-        for j in range(W.ns[ub] - 1):
-            y0 = _value(ce, W.st_t[ub, j] - T) * W.st_v[ub, j, ob]
-            y1 = _value(ce, W.st_t[ub, j + 1] - T) * W.st_v[ub, j + 1, ob]
-            db += 0.5 * (y1 + y0) * (W.st_t[ub, j + 1] - W.st_t[ub, j])
-        d = da - db
+        d = (power_integral(W.st_t[ua, :W.ns[ua]], W.st_v[ua, :W.ns[ua], oa],
+                            W.coef[W.links[lf, 2], W.links[lf, 3]], T)
+             - power_integral(W.st_t[ub, :W.ns[ub]], W.st_v[ub, :W.ns[ub], ob],
+                              W.coef[W.links[le, 2], W.links[le, 3]], T))
         W.energy[b, e] = d
         W.pending[b] += d
     W.iv[N_ENERGY] = e + 1
@@ -554,8 +513,7 @@ def _richardson_error(W):
         for i in range(W.coupled.shape[1]):
             if W.coupled[u, i]:
                 a = W.st_v[u, m - 1, i]
-                w = W.atol[u, i] + W.opt[O_RTOL] * max(W.scale[u, i], abs(a))
-                err = max(err, abs(a - W.big[u, i]) / w)
+                err = max(err, abs(a - W.big[u, i]) / _weight(W, u, i, a, W.opt[O_RTOL]))
     return err / (2 ** (int(W.opt[O_KMAX]) + 1) - 1)
 
 
@@ -575,10 +533,9 @@ def _defect(W, T, H):
             s[j] = W.ht[a + j] - T
             v[j] = W.hv[su, a + j, so]
         c[:] = 0.0
-        _fit(s, v, m, order, c)
+        fit(s, v, m, order, c)
         actual = W.st_v[su, W.ns[su] - 1, so]
-        w = W.atol[su, so] + W.opt[O_RTOL] * max(W.scale[su, so], abs(actual))
-        err = max(err, abs(_value(c[:min(order, m - 1) + 1], H) - actual) / w)
+        err = max(err, abs(value(c, H) - actual) / _weight(W, su, so, actual, W.opt[O_RTOL]))
     return err
 
 

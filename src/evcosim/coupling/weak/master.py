@@ -66,7 +66,7 @@ import numpy as np
 from ...errors import ConfigError, EvcosimError, ModelError
 from . import compiled
 from .graph import algebraic_loops, gauss_seidel_order
-from .polynomial import fit_scalar, value
+from .polynomial import fit, power_integral, value
 
 SCHEMES = ("jacobi", "gauss-seidel", "iterated")
 ADAPTIVE = ("off", "richardson", "defect")
@@ -284,6 +284,7 @@ class Master:
         self.order = order
         self.inputs_of = {u.name: [l for l in self.links if l.tu == u.name] for u in self.units}
         self._K = {u.name: max([l.order for l in self.inputs_of[u.name]] + [0]) + 1 for u in self.units}
+        self._k = max([l.order for l in self.links] + [0])   # the scheme's order
         self.rate = {u.name: int(opts.rates.get(u.name, 1)) for u in self.units}
         # samples inside the step are needed of a source only where its target
         # interpolates: Gauss-Seidel targets stepped after it, every target when iterated
@@ -330,13 +331,7 @@ class Master:
         links = self.inputs_of[unit.name]
         C = np.zeros((len(unit.inputs), self._K[unit.name]))
         for l in links:
-            if l.su in fresh:
-                ts, vs = fresh[l.su]
-            else:  # extrapolation through the latest order + 1 points
-                ts, vs = hist[l.su]
-                ts, vs = ts[-(l.order + 1):], vs[-(l.order + 1):]
-            c = fit_scalar([t - T for t in ts], [v[l.so] for v in vs], l.order)
-            C[l.ti, :len(c)] = c
+            C[l.ti, :l.order + 1] = _fit(l, T, *(fresh[l.su] if l.su in fresh else _latest(l, hist)))
         if self.options.nepce:
             for name, le, lf in self.bonds:   # NEPCE: return the residual through the effort
                 if le.tu != unit.name:
@@ -497,14 +492,11 @@ class Master:
                 for i, m in zip(idx, np.max(np.abs(vs[:, idx]), axis=0).tolist()):
                     if m > self._scale.get((n, i), 0.0):
                         self._scale[(n, i)] = m
-        for name, le, lf in self.bonds:
+        for name, le, lf in self.bonds:   # effort x the flow it saw - the flow x the effort it saw
             ta, va = out[le.su]
-            cf = coeffs[lf.tu][lf.ti]
-            pa = [va[j, le.so] * value(cf, ta[j] - T) for j in range(len(ta))]
             tb, vb = out[lf.su]
-            ce = coeffs[le.tu][le.ti]
-            pb = [value(ce, tb[j] - T) * vb[j, lf.so] for j in range(len(tb))]
-            d = _trapezoid(pa, ta) - _trapezoid(pb, tb)
+            d = (power_integral(ta, va[:, le.so], coeffs[lf.tu][lf.ti], T)
+                 - power_integral(tb, vb[:, lf.so], coeffs[le.tu][le.ti], T))
             self._energy[name].append(d)
             self._pending[name] += d
 
@@ -529,9 +521,7 @@ class Master:
         """Weighted extrapolation defect at T + H of every connection."""
         err = 0.0
         for l in self.links:
-            ts, vs = hist[l.su]
-            ts, vs = ts[-(l.order + 1):], vs[-(l.order + 1):]
-            c = fit_scalar([t - T for t in ts], [v[l.so] for v in vs], l.order)
+            c = _fit(l, T, *_latest(l, hist))
             actual = float(out[l.su][1][-1, l.so])
             w = self._atol(l.su, l.so) + self.options.rtol * max(self._scale.get((l.su, l.so), 0.0),
                                                                    abs(actual))
@@ -540,7 +530,6 @@ class Master:
 
     def _richardson_error(self, big, small):
         opts = self.options
-        k = max([l.order for l in self.links] + [0])
         err = 0.0
         for n, idx in self.coupled.items():
             if not idx:
@@ -548,7 +537,7 @@ class Master:
             a, b = small[n][1][-1, idx], big[n][1][-1, idx]
             w = self._weights(n, idx, a, opts.rtol)
             err = max(err, float(np.max(np.abs(a - b) / w)))
-        return err / (2 ** (k + 1) - 1)
+        return err / (2 ** (self._k + 1) - 1)
 
     # --- the run ------------------------------------------------------------------
     def run(self, t0: float, t_end: float, record_times=None, progress=None) -> WeakResult:
@@ -573,7 +562,6 @@ class Master:
         self._h0 = 0
         bps = sorted(float(b) for b in opts.breakpoints if t0 < b < t_end)
         ib = 0
-        self._k = max([l.order for l in self.links] + [0])
         self._refresh = [n for n in self.order if self.by_name[n].feedthrough] if opts.refresh_feedthrough else []
         self._startup = opts.startup == "iterate" and self._k > 0 and all(u.can_rollback for u in self.units)
         rt = np.zeros(0) if record_times is None else np.asarray(record_times, float)
@@ -589,7 +577,7 @@ class Master:
                 self._scale[(u.name, i)] = abs(float(v[i]))
         # consistent initial inputs for outputs with feedthrough: a few fixed-point passes
         self._initial_inputs(t0)
-        k = max([l.order for l in self.links] + [0])
+        k = self._k
         T, H = t0, min(opts.H, t_end - t0)
         n_macro = n_comm = n_rej = n_iter = max_it = 0
         h_used = []
@@ -719,5 +707,17 @@ class Master:
                 self._last[u.name] = v
 
 
-def _trapezoid(y, t) -> float:
-    return sum(0.5 * (y[j + 1] + y[j]) * (t[j + 1] - t[j]) for j in range(len(t) - 1))
+def _latest(link, hist):
+    """The source's history samples an extrapolation goes through: the latest
+    order + 1 communication points."""
+    ts, vs = hist[link.su]
+    return ts[-(link.order + 1):], vs[-(link.order + 1):]
+
+
+def _fit(link, T, ts, vs) -> np.ndarray:
+    """Coefficients (order + 1,) in t - T of the link's polynomial through its
+    source's samples (times ts, output rows vs)."""
+    c = np.zeros(link.order + 1)
+    s = np.asarray(ts, float) - T
+    fit(s, np.array([v[link.so] for v in vs], float), s.size, link.order, c)
+    return c

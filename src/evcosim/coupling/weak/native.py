@@ -278,8 +278,10 @@ class NativeUnit:
         return self._stepper.y.copy()
 
     def stats(self):
-        s = self._stepper.stats()
-        return dict(s.as_dict(), n_restarts=self._stepper.n_reinit)
+        """Integrator counts over the run (no wall time: a unit's is not measured)."""
+        s = self._stepper.stats().as_dict()
+        s.pop("wall_time_s")
+        return dict(s, n_restarts=self._stepper.n_reinit)
 
     def close(self):
         if self._stepper is not None:

@@ -57,36 +57,54 @@ def input_source(name: str, names, max_order: int = 2, units=None) -> Subsystem:
                      outputs_fn=polynomial_outputs)
 
 
-def fit_scalar(s, v, order: int) -> tuple:
-    """Coefficients (tuple, ascending powers) of the polynomial in ``s`` through
-    samples ``v`` at the increasing abscissae ``s`` (m Python floats each), in
-    Newton's divided-difference form: through the last ``order + 1`` samples when m
-    is small (extrapolation through the latest points), through ``order + 1`` evenly
-    spread ones when there are more (interpolation over a step). The order is
-    reduced to m - 1 when there are fewer samples."""
-    m = len(s)
+@njit(cache=True)
+def fit(s, v, m, order, out):
+    """Coefficients (ascending powers) into ``out[:k + 1]`` of the polynomial in
+    ``s`` through the samples ``v[:m]`` at the increasing abscissae ``s[:m]``, in
+    Newton's divided-difference form: through all of them when m = order + 1 or
+    fewer (the order is then reduced to k = m - 1: extrapolation through the
+    latest points), through order + 1 evenly spread ones when there are more
+    (interpolation over a step). ``out`` beyond k is left as it is."""
     k = min(order, m - 1)
     if k == 0:
-        return (float(v[-1]),)
+        out[0] = v[m - 1]
+        return
     if m == k + 1:
-        idx = range(m)
-    else:
-        idx = [round(j * (m - 1) / k) for j in range(k + 1)]
+        i0, i1, i2 = 0, 1, 2
+    else:  # evenly spread, rounded half to even
+        i0 = 0
+        i1 = int(np.rint((m - 1) / k))
+        i2 = m - 1
     if k == 1:
-        i0, i1 = idx
         d = (v[i1] - v[i0]) / (s[i1] - s[i0])
-        return (v[i1] - d * s[i1], d)
-    i0, i1, i2 = idx
+        out[0] = v[i1] - d * s[i1]
+        out[1] = d
+        return
     s0, s1, s2 = s[i0], s[i1], s[i2]
     d01 = (v[i1] - v[i0]) / (s1 - s0)
     d12 = (v[i2] - v[i1]) / (s2 - s1)
     d = (d12 - d01) / (s2 - s0)
-    return (v[i2] - d12 * s2 + d * s2 * s1, d12 - d * (s2 + s1), d)
+    out[0] = v[i2] - d12 * s2 + d * s2 * s1
+    out[1] = d12 - d * (s2 + s1)
+    out[2] = d
 
 
-def value(c, s: float) -> float:
-    """One polynomial (tuple of coefficients) at ``s``."""
+@njit(cache=True)
+def value(c, s):
+    """The polynomial with coefficients ``c`` (ascending powers) at ``s``."""
     acc = 0.0
-    for cj in reversed(c):
-        acc = acc * s + cj
+    for j in range(c.size - 1, -1, -1):
+        acc = acc * s + c[j]
+    return acc
+
+
+@njit(cache=True)
+def power_integral(t, y, c, T):
+    """Trapezoid integral over the samples of y(t) times the polynomial c(t - T):
+    the work of a power bond's effort (or flow) against the other side's input."""
+    acc = 0.0
+    for j in range(t.size - 1):
+        p0 = y[j] * value(c, t[j] - T)
+        p1 = y[j + 1] * value(c, t[j + 1] - T)
+        acc += 0.5 * (p1 + p0) * (t[j + 1] - t[j])
     return acc
