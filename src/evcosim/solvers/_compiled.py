@@ -137,7 +137,7 @@ class CompiledSolver:
         options = options or SolverOptions()
         t_eval = check_t_eval(problem, t_eval)
         wall0 = time.perf_counter()
-        n, ne = problem.n, problem.n_events if problem.events is not None else 0
+        n, ne = problem.n, problem.n_events
         if self.fixed:
             if options.h is None or not options.h > 0:
                 raise ConfigError(f"solver {self.name!r} needs a fixed step h > 0", key="h")

@@ -66,7 +66,8 @@ class OdeProblem:
 
     @property
     def n_events(self) -> int:
-        return len(self.event_names)
+        """Stop events the integrators watch (none without an ``events`` function)."""
+        return len(self.event_names) if self.events is not None else 0
 
     def event_message(self, k: int) -> str:
         """The message of event ``k`` (its name when none was given)."""
@@ -85,7 +86,7 @@ class OdeProblem:
 
     def g(self) -> Callable | None:
         """A Python callable ``g(t, y) -> ndarray (n_events,)``, or None."""
-        if self.events is None or self.n_events == 0:
+        if self.n_events == 0:
             return None
         ev, p, m = self.events, self.p, self.n_events
 

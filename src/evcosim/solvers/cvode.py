@@ -31,8 +31,6 @@ reference the compiled path is checked against.
 from __future__ import annotations
 
 import ctypes
-import glob
-import os
 import time
 
 import numpy as np
@@ -40,29 +38,9 @@ import numpy as np
 from ._compiled import check_t_eval, finish
 from .base import OdeProblem, SolveResult, SolverOptions, SolverStats
 
-_LIB = None
-
-
-def _lib():
-    global _LIB
-    if _LIB is None:
-        _LIB = False
-        try:
-            import sksundae
-            root = os.path.dirname(os.path.dirname(sksundae.__file__))
-            hits = glob.glob(os.path.join(root, "scikit_sundae.libs", "libsundials_cvode*"))
-            hits += glob.glob(os.path.join(os.path.dirname(sksundae.__file__), "**",
-                                           "libsundials_cvode*"), recursive=True)
-            if hits:
-                _LIB = ctypes.CDLL(hits[0])
-        except OSError:
-            _LIB = False
-    return _LIB or None
-
-
-def _getter(lib, mem, name, ctype=ctypes.c_long):
+def _getter(S, mem, name, ctype=ctypes.c_long):
     out = ctype()
-    flag = getattr(lib, name)(mem, ctypes.byref(out))
+    flag = getattr(S, name)(mem, ctypes.byref(out))
     return out.value if flag == 0 else None
 
 
@@ -73,10 +51,11 @@ def cvode_counters(solver, nfev: int, njev: int) -> dict | None:
     SUNContext; the memory record starts with that context. A candidate slot is
     accepted only if that holds and its rhs/Jacobian counters equal the
     wrapper's ``nfev``/``njev``."""
-    lib = _lib()
+    from .cvode_native import available, sundials  # the libraries, loaded once
     inner = getattr(solver, "_CVODE__CVODE", None)
-    if lib is None or inner is None:
+    if inner is None or not available():
         return None
+    lib = sundials()
     nslots = type(inner).__basicsize__ // ctypes.sizeof(ctypes.c_void_p)
     slots = (ctypes.c_void_p * nslots).from_address(id(inner))
     for i in range(2, nslots - 1):
@@ -91,8 +70,7 @@ def cvode_counters(solver, nfev: int, njev: int) -> dict | None:
         ncf = _getter(lib, mem, "CVodeGetNumNonlinSolvConvFails") or 0
         return dict(n_steps=_getter(lib, mem, "CVodeGetNumSteps"), n_rejected=netf + ncf,
                     n_lu=_getter(lib, mem, "CVodeGetNumLinSolvSetups"),
-                    h_last=_getter(lib, mem, "CVodeGetLastStep", ctypes.c_double),
-                    t_cur=_getter(lib, mem, "CVodeGetCurrentTime", ctypes.c_double))
+                    h_last=_getter(lib, mem, "CVodeGetLastStep", ctypes.c_double))
     return None
 
 
@@ -124,7 +102,7 @@ class CvodeSolver:
         t_span_end = float(t_eval[-1])
         kw["min_step"] = 16 * np.finfo(float).eps * max(abs(t0), abs(t_span_end))
         kw["max_step"] = float(options.max_step) if options.max_step else 1e300
-        ne = problem.n_events if problem.events is not None else 0
+        ne = problem.n_events
         if ne:
             ev = problem.events
 

@@ -56,7 +56,7 @@ from .base import OdeProblem, SolveResult, SolverOptions, SolverStats
 
 CV_ADAMS, CV_BDF = 1, 2
 CV_NORMAL = 1
-CV_SUCCESS, CV_TSTOP_RETURN, CV_ROOT_RETURN = 0, 1, 2
+CV_ROOT_RETURN = 2
 
 #: CVODE return flags: name and meaning.
 CV_FLAGS = {
@@ -375,20 +375,27 @@ def callbacks(rhs, events):
 # --- one CVODE memory --------------------------------------------------------------
 
 class CvodeMemory:
-    """A CVODE memory and what it owns (context, state and tolerance vectors, dense
-    matrix and linear solver), set up with the suite's settings: the callbacks and
-    user data, ``rtol`` with per-state ``atol`` (n,), first and largest step, root
-    functions, and the ``extra`` settings ``(name, call(mem) -> flag)`` of the
-    caller. Used by the solver and by the carried-on stepper of co-simulation.
-    ``y``/``ydata``: the state vector and its data address; ``close()`` frees all
-    (idempotent). A setting refused is a ConfigError naming it."""
+    """A CVODE memory for ``problem`` and what it owns (context, state and
+    tolerance vectors, dense matrix and linear solver), set up with the suite's
+    settings: the compiled callbacks, the user data ``ud = [n, n_p, n_events,
+    p...]`` (``p`` is its live view of the parameters), ``rtol`` with per-state
+    absolute tolerances ``options.atol * problem.atol``, first and largest step,
+    the problem's events as root functions, and the ``extra`` settings
+    ``(name, call(mem) -> flag)`` of the caller. Used by the solver and by the
+    carried-on stepper of co-simulation. ``y``/``ydata``: the state vector and its
+    data address; ``close()`` frees all (idempotent). A setting refused is a
+    ConfigError naming it."""
 
-    def __init__(self, S, method: int, name: str, rhs_addr, ev_addr, n_events: int, t0: float,
-                 y0, ud, atol, options: SolverOptions, extra=()):
+    def __init__(self, S, method: int, name: str, problem: OdeProblem, options: SolverOptions, extra=()):
         self.S = S
         self.ctx, self.mem = _vp(), _vp()
         self.y = self.av = self.A = self.LS = None
-        n = int(y0.size)
+        n, self.n_events = problem.n, problem.n_events
+        rhs_addr, ev_addr = callbacks(problem.rhs, problem.events if self.n_events else None)
+        self.ud = np.concatenate([[n, problem.p.size, self.n_events], problem.p]).astype(np.float64)
+        self.p = self.ud[3:]
+        atol = np.ascontiguousarray(options.atol * problem.atol, dtype=np.float64)
+        t0, y0, ud, n_events = float(problem.t0), problem.y0, self.ud, self.n_events
         try:
             if S.SUNContext_Create(0, ctypes.byref(self.ctx)) != 0:
                 raise RuntimeError("SUNContext_Create failed")
@@ -427,6 +434,12 @@ class CvodeMemory:
             self.close()
             raise
 
+    def first_root(self) -> int:
+        """The index of the event whose root CVODE has just returned at."""
+        info = (ctypes.c_int * self.n_events)()
+        self.S.CVodeGetRootInfo(self.mem, info)
+        return next((k for k in range(self.n_events) if info[k] != 0), 0)
+
     def close(self) -> None:
         S = self.S
         if self.mem is not None and self.mem.value:
@@ -464,8 +477,6 @@ class NativeCvodeSolver:
         wall0 = time.perf_counter()
         S = self._sun
         n, t0 = problem.n, float(problem.t0)
-        ne = problem.n_events if problem.events is not None else 0
-        rhs_addr, ev_addr = callbacks(problem.rhs, problem.events if ne else None)
         m = t_eval.size
         Y = np.zeros((m, n))
         n_pre = int(np.searchsorted(t_eval, t0, side="right"))  # rows at t0
@@ -473,16 +484,13 @@ class NativeCvodeSolver:
         if n_pre == m:
             return finish(problem, t_eval, Y, m, "success", "", None, t0, problem.y0, np.nan,
                           self.name, SolverStats(wall_time_s=time.perf_counter() - wall0))
-        # user data: [n, n_p, n_events, p...], alive until the end of this call
-        ud = np.concatenate([[n, problem.p.size, ne], problem.p]).astype(np.float64)
-        atol = np.ascontiguousarray(options.atol * problem.atol, dtype=np.float64)
         t_end = float(t_eval[-1])
         # a step below a few ulps of t cannot advance time: fail there instead of
         # grinding through max_steps (the suite's own integrators stop there too)
         hmin = 16.0 * np.finfo(float).eps * max(abs(t0), abs(t_end))
-        cv = CvodeMemory(S, self.method, self.name, rhs_addr, ev_addr, ne, t0, problem.y0, ud, atol,
-                         options, extra=[("CVodeSetStopTime", lambda mem: S.CVodeSetStopTime(mem, t_end)),
-                                         ("CVodeSetMinStep", lambda mem: S.CVodeSetMinStep(mem, hmin))])
+        cv = CvodeMemory(S, self.method, self.name, problem, options,
+                         extra=[("CVodeSetStopTime", lambda mem: S.CVodeSetStopTime(mem, t_end)),
+                                ("CVodeSetMinStep", lambda mem: S.CVodeSetMinStep(mem, hmin))])
         mem, y, ydata = cv.mem, cv.y, cv.ydata
         try:
             tret = np.zeros(1)
@@ -503,11 +511,7 @@ class NativeCvodeSolver:
             y_r = np.ctypeslib.as_array((ctypes.c_double * n).from_address(ydata)).copy()
             t_r = float(tret[0])
             stats, h_last, t_cur = self._stats(mem)
-            root = None
-            if flag == CV_ROOT_RETURN:
-                info = (ctypes.c_int * ne)()
-                S.CVodeGetRootInfo(mem, info)
-                root = next((k for k in range(ne) if info[k] != 0), 0)
+            root = cv.first_root() if flag == CV_ROOT_RETURN else None
         finally:
             cv.close()
         stats.wall_time_s = time.perf_counter() - wall0

@@ -29,8 +29,7 @@ SOLVERS: dict[str, type] = {
 
 def get_solver(name: str):
     """A new instance of the integrator registered as ``name``."""
-    try:
-        return SOLVERS[name]()
-    except (KeyError, TypeError):
-        raise ConfigError(f"unknown solver {name!r}", key="solver",
-                          allowed=", ".join(SOLVERS)) from None
+    cls = SOLVERS.get(name) if isinstance(name, str) else None
+    if cls is None:
+        raise ConfigError(f"unknown solver {name!r}", key="solver", allowed=", ".join(SOLVERS))
+    return cls()   # an error inside the constructor is its own, not "unknown solver"

@@ -69,19 +69,16 @@ class CvodeStepper:
         self.name = method
         self._S = S = cn.sundials()
         self._flag_text = cn.flag_text
+        self._ROOT = cn.CV_ROOT_RETURN
         n = problem.n
         self.n = n
-        self.ne = ne = problem.n_events if problem.events is not None else 0
         self._problem = problem
-        rhs_addr, ev_addr = cn.callbacks(problem.rhs, problem.events if ne else None)
-        self._ud = np.concatenate([[n, problem.p.size, ne], problem.p]).astype(np.float64)
-        self.p = self._ud[3:]
-        atol = np.ascontiguousarray(options.atol * problem.atol, dtype=np.float64)
         self.t = float(problem.t0)
         max_steps = int(min(options.max_steps, 2**31 - 1))
-        self._cv = cn.CvodeMemory(S, cn.CV_BDF if method == "cvode-bdf" else cn.CV_ADAMS, method,
-                                  rhs_addr, ev_addr, ne, self.t, problem.y0, self._ud, atol, options,
-                                  extra=[("CVodeSetMaxNumSteps", lambda mem: S.CVodeSetMaxNumSteps(mem, max_steps))])
+        self._cv = cn.CvodeMemory(S, cn.CV_BDF if method == "cvode-bdf" else cn.CV_ADAMS, method, problem,
+                                  options, extra=[("CVodeSetMaxNumSteps",
+                                                   lambda mem: S.CVodeSetMaxNumSteps(mem, max_steps))])
+        self._ud, self.p = self._cv.ud, self._cv.p
         self._mem, self._yv, self._ydata = self._cv.mem, self._cv.y, self._cv.ydata
         self.y = np.ctypeslib.as_array((ctypes.c_double * n).from_address(self._ydata))
         self._tret = ctypes.c_double(self.t)
@@ -113,12 +110,7 @@ class CvodeStepper:
         self._set_stop(self._mem, float(t_stop))
         flag = self._cvode(self._mem, float(t_out), self._yv, ctypes.byref(self._tret), 1)
         self.t = self._tret.value
-        if flag == 2:  # CV_ROOT_RETURN
-            return self._root()
-        if flag < 0:
-            self.message = f"{self.name}: {self._flag_text(flag)} at t = {self.t:.10g}"
-            return FAILED
-        return OK
+        return self._result(flag)
 
     def _counts(self) -> list:
         S, mem, out = self._S, self._mem, self._long
@@ -137,20 +129,18 @@ class CvodeStepper:
                          self._mem.value, self._yv, self._ydata, t_outs, i0, i1, Y, 0,
                          self._tbuf, self._nbuf)
         self.t = float(self._tbuf[0])
-        flag = int(flag)
-        if flag == 2:
-            return self._root(), int(i)
+        return self._result(int(flag)), int(i)
+
+    def _result(self, flag: int) -> int:
+        """OK, EVENT (``event``, ``message`` set) or FAILED (``message``) for a CVode flag."""
+        if flag == self._ROOT:
+            self.event = self._cv.first_root()
+            self.message = self._problem.event_message(self.event)
+            return EVENT
         if flag < 0:
             self.message = f"{self.name}: {self._flag_text(flag)} at t = {self.t:.10g}"
-            return FAILED, int(i)
-        return OK, int(i)
-
-    def _root(self) -> int:
-        info = (ctypes.c_int * self.ne)()
-        self._S.CVodeGetRootInfo(self._mem, info)
-        self.event = next((k for k in range(self.ne) if info[k] != 0), 0)
-        self.message = self._problem.event_message(self.event)
-        return EVENT
+            return FAILED
+        return OK
 
     def stats(self) -> SolverStats:
         """Counts over the whole run (restarts included)."""

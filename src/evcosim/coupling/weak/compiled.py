@@ -718,7 +718,7 @@ def run(master, t0: float, t_end: float, bps, progress=None) -> tuple:
     leaves the master and its units as the Python loop would. Returns (macro
     steps, communication points, rejected steps, iterations, most iterations in a
     step, [H_min, H_max] used)."""
-    from ...solvers.cvode_native import flag_text
+    from ...solvers.stepping import EVENT
     from .master import CouplingError, CouplingWarning, at_limit_text, nonconvergence_text
     import warnings
 
@@ -831,12 +831,10 @@ def run(master, t0: float, t_end: float, bps, progress=None) -> tuple:
         u._started, u._pending_jump, u._ri = bool(fl[k, STARTED]), bool(fl[k, PENDING]), int(fl[k, RI])
         u._coeffs = cur[k, :u._n_u, :u._K].copy()
         u._stepped = (stepped[k, :u._n_u, :u._K].copy(), float(ff[k, TSTEP]))
-        flag = int(fl[k, STOP])
-        if flag == 2:
-            st._root()
+        if fl[k, STOP] and st._result(int(fl[k, STOP])) == EVENT:   # the stepper's event or failure text
             u.event = (u.assembly.event_names[st.event], st.message, st.t)
-        elif flag < 0:
-            u.failed = f"{st.name}: {flag_text(flag)} at t = {st.t:.10g}"
+        elif fl[k, STOP]:
+            u.failed = st.message
         m._ht[u.name] = ht[:nh]                       # arrays where the Python loop has lists:
         m._hv[u.name] = hv[k, :nh, :len(u.outputs)]   # nothing is appended after this loop
         m._last[u.name] = m._hv[u.name][-1]
