@@ -114,7 +114,7 @@ def slider_crank(r=0.1, l=0.35, theta0=0.4, omega0=20.0, masses=(1.0, 0.8, 0.5),
     """Crank r about z at the origin, connecting rod l, slider on a prismatic joint along
     x; the rod-slider pin is a revolute cut (redundant in the plane)."""
     ma, mb, mc = masses
-    x = r * np.cos(theta0) + np.sqrt(l * l - (r * np.sin(theta0)) ** 2)
+    x = slider_position(r, l, theta0)
     phi = np.arcsin(-r * np.sin(theta0) / l)
     return Model(
         "slider_crank",

@@ -573,7 +573,7 @@ def factor_dependent(p, t, ws):
 def velocity_transform(p, t, zdi, ws):
     """R_z (nz, ni) into W_Rz, s_v into W_sv and ż = R_z ż_i + s_v into W_zd.
     Needs :func:`factor_dependent` first."""
-    nz, nd, ni, nm = _o(p, H_NZ), _o(p, H_ND), _o(p, H_NI), _o(p, H_NM)
+    nz, nd, ni = _o(p, H_NZ), _o(p, H_ND), _o(p, H_NI)
     J = ws[_o(p, H_W_J):]
     LU = ws[_o(p, H_W_LU):]
     piv = ws[_o(p, H_W_piv):]
@@ -615,7 +615,6 @@ def velocity_transform(p, t, zdi, ws):
             if rr != 0.0:
                 s += rr * zdi[j]
         zd[a] = s
-    return nm
 
 
 @njit(cache=True)

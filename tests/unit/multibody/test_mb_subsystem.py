@@ -43,7 +43,7 @@ def test_outputs_match_body_queries():
     np.testing.assert_allclose(com, [0, 0.7 * np.sin(0.4), -0.7 * np.cos(0.4)], atol=1e-15)
     vel = s.point_velocity(0.0, y, "bob", (0, 0, -0.7))
     np.testing.assert_allclose(vel, 1.5 * 0.7 * np.array([0, np.cos(0.4), np.sin(0.4)]), atol=1e-14)
-    assert o["qd[hinge]"] == 1.5 and o["wx"] if False else o["bob.wx"] == 1.5
+    assert o["qd[hinge]"] == 1.5 and o["bob.wx"] == 1.5
 
 
 def _fourbar_driven():
