@@ -55,6 +55,7 @@ def test_master_approaches_the_tight_run():
     (lambda s: s.replace('"driver.gas -> powertrain.gas", ', ""), "powertrain.gas is not connected"),
     (lambda s: s.replace('scheme = "jacobi"', 'scheme = "newton"'), "cosim.scheme: got 'newton'"),
     (lambda s: s.replace('t_end_s = 0.05', 't_end_s = 0.05\nmax_iteration = 3'), "unknown key"),
+    (lambda s: s.replace('t_end_s = 0.05', 't_end_s = 0.05\nrtol = "tight"'), "cosim.rtol: got 'tight'"),
 ])
 def test_connection_file_errors_name_the_key(tmp_path, capsys, edit, message):
     text = '''connections = ["vehicle.omega_axle -> powertrain.omega_axle", "powertrain.T_axle -> vehicle.T_axle",

@@ -13,3 +13,10 @@
 Nothing here is imported by ``import evcosim``; FMPy and PythonFMU are needed
 only by these modules.
 """
+
+#: integrator settings of an exported FMU's engine (and of native units standing in for one)
+DEFAULT_METHOD = "cvode-bdf"
+DEFAULT_RTOL = 1e-8
+DEFAULT_ATOL = 0.01   # multiplier of the subsystem's per-state absolute tolerance scales
+#: subsystems that can be exported
+ROLES = ("powertrain", "vehicle", "car", "driver")

@@ -42,10 +42,10 @@ def cmd_cosim(args) -> int:
 
 def add_commands(sub) -> None:
     """Add ``fmu-export`` and ``cosim`` to the main parser's subcommands."""
-    from .slave import DEFAULT_ATOL, DEFAULT_METHOD, DEFAULT_RTOL
+    from . import DEFAULT_ATOL, DEFAULT_METHOD, DEFAULT_RTOL, ROLES   # (no numpy at start-up)
     e = sub.add_parser("fmu-export", help="export the powertrain or the car as an FMI 2.0 "
                                           "co-simulation FMU (needs Python + evcosim at run time)")
-    e.add_argument("role", choices=("powertrain", "car", "vehicle", "driver"))
+    e.add_argument("role", choices=ROLES)
     e.add_argument("--scenario", default="full-throttle", help="built-in name or TOML file")
     e.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE",
                    help="override a scenario value (repeatable)")

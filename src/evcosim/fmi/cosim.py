@@ -42,7 +42,6 @@ Connection file (TOML)::
 
 from __future__ import annotations
 
-import time
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -92,9 +91,7 @@ def cosimulate(units, connections, *, step: float, t_end: float, t_start: float 
     opts = WeakOptions(scheme=scheme, order=int(order), H=float(step),
                        gs_order=tuple(sequence) if sequence else None, **options)
     master = Master(units, list(connections), opts)
-    t0 = time.perf_counter()
     res = master.run(float(t_start), float(t_end))
-    wall = time.perf_counter() - t0
     cols, unit_of = {}, {}
     for u in units:
         v = np.asarray(res.outputs[u.name], float).reshape(len(res.t), -1)
@@ -102,27 +99,20 @@ def cosimulate(units, connections, *, step: float, t_end: float, t_start: float 
             cols[f"{u.name}.{o}"] = v[:, j]
             unit_of[f"{u.name}.{o}"] = u.units.get(o, "")
     return CosimResult(t=np.asarray(res.t, float), columns=cols, units=unit_of, scheme=res.scheme, step=step,
-                       status=res.status, message=res.message, wall_time_s=wall,
-                       n_steps=int(res.stats.get("macro_steps", len(res.t) - 1)),
+                       status=res.status, message=res.message, wall_time_s=res.wall_time_s,
+                       n_steps=int(res.stats["macro_steps"]),
                        info={"order": int(order), "sequence": list(master.order), "stats": res.stats,
                              "warnings": list(res.warnings)})
 
 
-def native_unit(role: str, scenario: str = "full-throttle", overrides=None, name=None, *,
-                method: str | None = None, rtol: float | None = None, atol: float | None = None,
-                max_step: float | None = None):
+def native_unit(role: str, scenario: str = "full-throttle", overrides=None, name=None, **settings):
     """An evcosim subsystem of ``scenario`` by role as a native co-simulation unit,
-    with the integrator settings of an exported FMU unless told otherwise."""
-    from ..coupling.weak.native import NativeUnit
+    with the integrator settings of an exported FMU unless ``settings`` (method,
+    rtol, atol, max_step) say otherwise."""
     from ..scenarios.loader import load_scenario
-    from ..solvers.base import SolverOptions
-    from .slave import DEFAULT_ATOL, DEFAULT_METHOD, DEFAULT_RTOL, subsystem_for
+    from .slave import engine, subsystem_for
     sc = load_scenario(scenario, list(overrides or []))
-    sub = subsystem_for(role, sc.raw, source=sc.source)
-    return NativeUnit(name or role, [sub], method=method or DEFAULT_METHOD,
-                      options=SolverOptions(rtol=DEFAULT_RTOL if rtol is None else rtol,
-                                            atol=DEFAULT_ATOL if atol is None else atol,
-                                            max_step=max_step or None))
+    return engine(subsystem_for(role, sc.raw, source=sc.source), name or role, **settings)
 
 
 def write_csv(res: CosimResult, path) -> Path:
@@ -198,10 +188,18 @@ def load_connection_file(path):
             if spec.get("start"):
                 raise fail("start values are for FMUs; set native parameters with cosim.set", key)
             units.append(native_unit(spec["native"], scenario, overrides, name=name))
-    settings = dict(step=float(cs["step_s"]), t_end=float(cs["t_end_s"]),
-                    t_start=float(cs.get("t_start_s", 0.0)), scheme=cs.get("scheme", "jacobi"),
-                    order=int(cs.get("order", 0)), sequence=cs.get("sequence"),
-                    **{k: PASSED[k](cs[k]) for k in PASSED if k in cs})
+    def number(k, cast, default=None):
+        if k not in cs:
+            return default
+        try:
+            return cast(cs[k])
+        except (TypeError, ValueError):
+            raise fail(f"got {cs[k]!r}", f"cosim.{k}", "a number" if cast is float else "an integer") from None
+
+    settings = dict(step=number("step_s", float), t_end=number("t_end_s", float),
+                    t_start=number("t_start_s", float, 0.0), scheme=cs.get("scheme", "jacobi"),
+                    order=number("order", int, 0), sequence=cs.get("sequence"),
+                    **{k: number(k, PASSED[k]) for k in PASSED if k in cs})
     output = cs.get("output")
     if output is not None:
         output = Path(output) if Path(output).is_absolute() else path.parent / output
@@ -218,8 +216,7 @@ def run_connection_file(path, output=None) -> tuple[CosimResult, Path | None]:
             if exc.source:
                 raise
             key = exc.key.replace("coupling.", "cosim.") if exc.key else exc.key
-            raise ConfigError(str(exc).split(": ", 1)[-1] if exc.key else str(exc), key=key,
-                              source=str(path)) from None
+            raise ConfigError(exc.detail, key=key, source=str(path), allowed=exc.allowed) from None
         except ModelError as exc:
             raise ModelError(f"{path}: {exc}") from None
     finally:

@@ -53,10 +53,7 @@ import numpy as np
 CONFIG_NAME = "evcosim_fmu.json"
 
 #: integrator settings of an exported FMU unless told otherwise (its ``solver.*`` parameters)
-DEFAULT_METHOD = "cvode-bdf"
-DEFAULT_RTOL = 1e-8
-DEFAULT_ATOL = 0.01   # multiplier of the subsystem's per-state absolute tolerance scales
-ROLES = ("powertrain", "vehicle", "car", "driver")
+from . import DEFAULT_ATOL, DEFAULT_METHOD, DEFAULT_RTOL, ROLES  # noqa: F401 (re-exported)
 
 # namespaces of the FMU entry scripts, one reference per execution (see export.ENTRY)
 _HELD_NAMESPACES: list = []
@@ -106,6 +103,16 @@ def fingerprint(sub) -> str:
     h.update(np.ascontiguousarray(sub.params, float).tobytes())
     h.update(np.ascontiguousarray(sub.x0, float).tobytes())
     return h.hexdigest()
+
+
+def engine(sub, name: str | None = None, *, method: str = DEFAULT_METHOD, rtol: float = DEFAULT_RTOL,
+           atol: float = DEFAULT_ATOL, max_step: float = 0.0):
+    """The native unit an exported FMU runs inside (and that stands in for one):
+    one construction, so both give the same numbers. ``max_step`` 0: none."""
+    from ..coupling.weak.native import NativeUnit
+    from ..solvers.base import SolverOptions
+    return NativeUnit(name or sub.name, [sub], method=method,
+                      options=SolverOptions(rtol=rtol, atol=atol, max_step=max_step or None))
 
 
 def subsystem_for(role: str, raw: dict, source: str = "FMU resources"):
@@ -213,11 +220,8 @@ class EvcosimSlaveMixin:
         self._v_valid = False
 
     def exit_initialization_mode(self):
-        from ..coupling.weak.native import NativeUnit
-        from ..solvers.base import SolverOptions
-        self._unit = NativeUnit(self._sub.name, [self._sub], method=self.method,
-                                options=SolverOptions(rtol=self.rtol, atol=self.atol,
-                                                      max_step=self.max_step or None))
+        self._unit = engine(self._sub, method=self.method, rtol=self.rtol, atol=self.atol,
+                            max_step=self.max_step)
         self._unit.setup(self._t)
         self._v_valid = False
 
