@@ -57,8 +57,6 @@ def run_model(model: Model, *, method: str | None = None, options: SolverOptions
     (with the integrators that report progress: SciPy's and CVODE)."""
     method = method or model.config["solver"]["method"]
     options = options or solver_options(model.config, model.input_spacing)
-    solver = get_solver(method)
-    problem = model.assembly.problem()
     bar = _ProgressBar(model.t_end) if progress else None
     options.progress = bar
     t0 = time.perf_counter()
@@ -68,7 +66,7 @@ def run_model(model: Model, *, method: str | None = None, options: SolverOptions
             from .coupling.weak.scenario import run_weak
             sol, coupling, _ = run_weak(model, method, options)
         else:
-            sol = solver.solve(problem, model.t_eval, options)
+            sol = get_solver(method).solve(model.assembly.problem(), model.t_eval, options)
     finally:
         if bar is not None:
             bar.close()

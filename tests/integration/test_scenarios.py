@@ -4,9 +4,8 @@ import numpy as np
 import pytest
 
 from evcosim.scenarios.loader import built_in_names
+from evcosim.simulate import AUDIT_WARNING as AUDIT_LIMIT   # 0.1 % of the energy throughput
 from evcosim.simulate import simulate
-
-AUDIT_LIMIT = 1e-3   # 0.1 % of the energy throughput, with the default solver
 
 
 @pytest.fixture(scope="module")

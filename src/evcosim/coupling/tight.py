@@ -279,7 +279,7 @@ class Assembly:
         """Stacked outputs (m, n_v) and dy/dt (m, n_x) at each row of (t, y), in one pass."""
         out = np.zeros((t.size, max(self.n_v, 1)))
         dout = np.zeros((t.size, self.n_x))
-        p = (self.params if p is None else p).copy()
+        p = self.params if p is None else p.copy()   # params is a fresh array each time
         self.module().series(np.ascontiguousarray(t, float), np.ascontiguousarray(y, float), p, out, dout)
         return out[:, :self.n_v], dout
 

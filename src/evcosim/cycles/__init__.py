@@ -49,9 +49,9 @@ def load_cycle(name_or_path: str, *, key: str = "driver.cycle", origin: str | No
                               allowed=", ".join(BUILT_IN) + " or a CSV file path")
     src = str(path)
     st = path.stat()
-    key = (str(path.resolve()), st.st_mtime_ns, st.st_size)
-    if key in _PARSED:          # parsed and checked before, file unchanged
-        t, v = _PARSED[key]
+    cache_key = (str(path.resolve()), st.st_mtime_ns, st.st_size)
+    if cache_key in _PARSED:          # parsed and checked before, file unchanged
+        t, v = _PARSED[cache_key]
         return Cycle(name=name, t=t.copy(), v=v.copy(), source=src)
     with open(path, newline="") as fh:
         rows = list(csv.reader(fh))
@@ -82,5 +82,5 @@ def load_cycle(name_or_path: str, *, key: str = "driver.cycle", origin: str | No
         v.append(vi)
     if len(t) < 2:
         raise ConfigError("a cycle needs at least two rows", source=src)
-    _PARSED[key] = (np.asarray(t), np.asarray(v))
+    _PARSED[cache_key] = (np.asarray(t), np.asarray(v))
     return Cycle(name=name, t=np.asarray(t), v=np.asarray(v), source=src)

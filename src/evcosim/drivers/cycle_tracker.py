@@ -112,32 +112,36 @@ def _control(t, x, u, p):
 
 
 @njit(cache=True, inline="always")
-def _write(c, p, v, dx):
+def _rate(c, p, dx):
     gas, brake, v_raw, e, a_dem, a_sat = c
     aw = 0.0
     if p[KI] > 0.0:
         aw = (a_sat - a_dem) / (p[KI] * p[TAW])
     dx[0] = e + aw
-    v[0] = gas
-    v[1] = brake
-    v[2] = v_raw
+
+
+@njit(cache=True, inline="always")
+def _signals(c, v):
+    v[0] = c[0]   # gas
+    v[1] = c[1]   # brake
+    v[2] = c[2]   # raw reference speed
 
 
 @njit(cache=True, inline="always")
 def outputs_derivatives(t, x, u, p, v, dx):
-    _write(_control(t, x, u, p), p, v, dx)
+    c = _control(t, x, u, p)
+    _signals(c, v)
+    _rate(c, p, dx)
 
 
 @njit(cache=True, inline="always")
 def derivatives(t, x, u, p, dx):
-    v = np.empty(3)
-    _write(_control(t, x, u, p), p, v, dx)
+    _rate(_control(t, x, u, p), p, dx)
 
 
 @njit(cache=True, inline="always")
 def outputs(t, x, u, p, v):
-    dx = np.empty(1)
-    _write(_control(t, x, u, p), p, v, dx)
+    _signals(_control(t, x, u, p), v)
 
 
 def build(d: dict, cycle_t, cycle_v, *, m_eq: float, vehicle: dict, name: str = "driver") -> Subsystem:
