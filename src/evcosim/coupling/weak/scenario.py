@@ -74,12 +74,6 @@ def build_units(model, options: SolverOptions, method: str):
     return [u_pt, u_veh], conns, bonds, atol
 
 
-def driver_breakpoints(model) -> np.ndarray:
-    """Knot times [s] of the driver's input table (pedal schedule or cycle), where
-    the pedals, and so the torques, have kinks."""
-    return model.input_knots
-
-
 def run_weak(model, method: str, options: SolverOptions):
     """Co-simulate ``model``; returns (SolveResult on the model's output times in
     the full model's state order, the summary's ``coupling`` block, WeakResult)."""
@@ -91,8 +85,8 @@ def run_weak(model, method: str, options: SolverOptions):
     gs = model.config["coupling"]["gs_order"]
     if gs != "auto":
         wo.gs_order = ("powertrain", "vehicle") if gs == "powertrain-first" else ("vehicle", "powertrain")
-    if model.config["coupling"]["breakpoints"]:
-        wo.breakpoints = tuple(driver_breakpoints(model))
+    if model.config["coupling"]["breakpoints"]:   # the knots of the driver's input table: kinks
+        wo.breakpoints = tuple(model.input_knots)
     master = Master(units, conns, wo)
     wr = master.run(0.0, model.t_end, record_times=model.t_eval, progress=options.progress)
     asm = model.assembly
@@ -107,7 +101,7 @@ def run_weak(model, method: str, options: SolverOptions):
         if n_rows and idx:
             Y[:, idx] = u.recorded[:n_rows]
     t = model.t_eval[:n_rows].copy()
-    status = {"success": "success", "event": "event", "failed": "failed"}[wr.status]
+    status = wr.status   # "success", "event" or "failed", as a SolveResult's
     event = None
     t_reached = float(t[-1]) if n_rows else 0.0
     if wr.status != "success":
