@@ -60,7 +60,10 @@ def cmd_run(args) -> int:
     from .scenarios.build import build_model
     from .simulate import run_model, solver_options
 
-    model = build_model(args.scenario, args.set)
+    if args.method:
+        from .solvers.registry import check_name
+        check_name(args.method, key=None, source="--method")
+    model = build_model(args.scenario, args.set, origin="--set")
     options = solver_options(model.config, model.input_spacing)
     method = args.method or model.config["solver"]["method"]
     result = run_model(model, method=method, options=options, progress=sys.stderr.isatty() and not args.quiet)
@@ -116,8 +119,12 @@ def cmd_show(args) -> int:
 
 
 def cmd_params(args) -> int:
+    from .errors import ConfigError
     from .scenarios.build import DRIVERS, VEHICLE_MODELS, COMMON
     schemas = list(COMMON.values()) + [v[0] for v in VEHICLE_MODELS.values()] + [d[0] for d in DRIVERS.values()]
+    names = [s.section for s in schemas]
+    if args.section and args.section not in names:
+        raise ConfigError(f"no section {args.section!r}", allowed=", ".join(names))
     for s in schemas:
         if args.section and s.section != args.section:
             continue
@@ -125,6 +132,7 @@ def cmd_params(args) -> int:
         for p in s.params:
             d = p.default if not isinstance(p.default, list) or len(p.default) < 8 else "[...]"
             print(f"  {p.key:<26} = {d!r:<14} {p.unit:<8} {p.doc}")
+            print(f"  {'':<26}   allowed: {p.allowed()}")
     return 0
 
 
@@ -174,7 +182,7 @@ def parser() -> argparse.ArgumentParser:
     s = sub.add_parser("show", help="print a built-in scenario file (to copy and edit)")
     s.add_argument("scenario")
     s.set_defaults(func=cmd_show)
-    pa = sub.add_parser("params", help="every parameter with unit, default and meaning")
+    pa = sub.add_parser("params", help="every parameter with unit, default, meaning and allowed values")
     pa.add_argument("section", nargs="?")
     pa.set_defaults(func=cmd_params)
     from .fmi.cli import add_commands as add_fmi_commands

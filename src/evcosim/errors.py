@@ -17,14 +17,16 @@ class ConfigError(EvcosimError):
     """Bad user input: a scenario key, a value, a data file.
 
     ``key`` is the dotted key (``"battery.R0_cell_ohm"``), ``source`` the file and
-    ``line`` its line number where known, ``allowed`` what would be accepted.
+    ``line`` its line number where known, ``allowed`` what would be accepted; ``row``
+    (0-based) the offending row of a table-valued key, so that the error can be
+    placed on that row's line.
     """
 
     exit_code = 2
 
     def __init__(self, message: str, *, key: str | None = None, source: str | None = None,
-                 line: int | None = None, allowed: str | None = None):
-        self.key, self.source, self.line, self.allowed = key, source, line, allowed
+                 line: int | None = None, allowed: str | None = None, row: int | None = None):
+        self.key, self.source, self.line, self.allowed, self.row = key, source, line, allowed, row
         self.detail = message
         where = ""
         if source:
@@ -35,7 +37,8 @@ class ConfigError(EvcosimError):
 
     def located(self, source: str | None, line: int | None) -> "ConfigError":
         """The same error, placed in ``source`` at ``line``."""
-        return ConfigError(self.detail, key=self.key, source=source, line=line, allowed=self.allowed)
+        return ConfigError(self.detail, key=self.key, source=source, line=line, allowed=self.allowed,
+                           row=self.row)
 
 
 class ModelError(EvcosimError):

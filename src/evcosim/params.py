@@ -10,8 +10,9 @@ plain ``dict`` of SI values. Keys carry their unit as a suffix (``Ra_ohm``,
 from __future__ import annotations
 
 import math
+import re
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Callable
 
 from .errors import ConfigError
 
@@ -22,7 +23,10 @@ class Param:
 
     kind : "float" | "int" | "bool" | "str" | "floats" (list of numbers) | "rows" (list of lists)
     lo, hi : inclusive bounds (None: unbounded); ``lo_open`` makes lo exclusive.
-    choices : allowed strings for kind "str".
+    choices : allowed strings for kind "str", or a function returning them (a registry
+        read when a value is checked, so that defining the schema imports nothing).
+    pattern, pattern_doc : a regular expression a "str" value must match in full, and
+        what it allows in words.
     """
 
     key: str
@@ -33,11 +37,19 @@ class Param:
     lo: float | None = None
     hi: float | None = None
     lo_open: bool = False
-    choices: tuple[str, ...] = ()
+    choices: tuple[str, ...] | Callable[[], tuple[str, ...]] = ()
+    pattern: str = ""
+    pattern_doc: str = ""
+
+    def options(self) -> tuple[str, ...]:
+        """The allowed strings of a "str" parameter (empty: any string)."""
+        return tuple(self.choices() if callable(self.choices) else self.choices)
 
     def allowed(self) -> str:
         if self.kind == "str":
-            return " | ".join(repr(c) for c in self.choices)
+            if self.pattern:
+                return self.pattern_doc or f"a string matching {self.pattern}"
+            return " | ".join(repr(c) for c in self.options()) or "any string"
         if self.kind == "bool":
             return "true | false"
         if self.kind == "rows":
@@ -45,8 +57,9 @@ class Param:
         lo = "-inf" if self.lo is None else repr(self.lo)
         hi = "inf" if self.hi is None else repr(self.hi)
         br = "(" if self.lo_open or self.lo is None else "["
+        cl = ")" if self.hi is None else "]"     # values are finite: an open end at infinity
         what = "list of numbers each in" if self.kind == "floats" else f"{self.kind} in"
-        return f"{what} {br}{lo}, {hi}]" + (f" {self.unit}" if self.unit and self.unit != "-" else "")
+        return f"{what} {br}{lo}, {hi}{cl}" + (f" {self.unit}" if self.unit and self.unit != "-" else "")
 
     def check(self, value, *, key: str, source=None, line=None):
         """Return ``value`` converted to the parameter's type, or raise ConfigError."""
@@ -58,17 +71,27 @@ class Param:
                 bad(f"expected true or false, got {value!r}")
             return value
         if self.kind == "str":
-            if not isinstance(value, str) or (self.choices and value not in self.choices):
+            choices = self.options()
+            if not isinstance(value, str) or (choices and value not in choices) \
+                    or (self.pattern and not re.fullmatch(self.pattern, value)):
                 bad(f"got {value!r}")
             return value
         if self.kind == "rows":
-            if not isinstance(value, (list, tuple)) or not all(isinstance(r, (list, tuple)) for r in value):
+            if not isinstance(value, (list, tuple)):
                 bad(f"expected a list of rows (lists of numbers), got {value!r}")
-            return [[self._number(v, bad) for v in r] for r in value]
+            rows = []
+            for i, r in enumerate(value):
+                def bad_row(msg, i=i, r=r):
+                    raise ConfigError(f"row {i + 1} {r!r}: {msg}", key=key, source=source, line=line,
+                                      allowed=self.allowed(), row=i)
+                if not isinstance(r, (list, tuple)):
+                    bad_row("expected a list of numbers")
+                rows.append([self._number(v, bad_row) for v in r])
+            return rows
         if self.kind == "floats":
             if not isinstance(value, (list, tuple)) or not value:
                 bad(f"expected a non-empty list of numbers, got {value!r}")
-            return [self._number(v, bad) for v in value]
+            return [self._number(v, lambda msg, i=i: bad(f"item {i + 1}: {msg}")) for i, v in enumerate(value)]
         if self.kind == "int":
             if isinstance(value, bool) or not isinstance(value, int):
                 bad(f"expected an integer, got {value!r}")
@@ -81,7 +104,7 @@ class Param:
             bad(f"expected a number, got {v!r}")
         v = float(v)
         if not math.isfinite(v):
-            bad(f"got {v!r}")
+            bad(f"got {v!r}, a number must be finite")
         self._range(v, bad)
         return v
 
@@ -108,16 +131,22 @@ class Schema:
     def resolve(self, values: dict | None, *, locate=None, prefix=None) -> dict:
         """Defaults overridden by ``values``; every key checked.
 
-        ``locate(dotted_key) -> (source, line)`` tells messages where a key was set.
+        ``locate(dotted_key, row=None) -> (source, line)`` tells messages where a key
+        (or a row of a table-valued key) was set.
         """
         prefix = prefix or self.section
         out = self.defaults()
-        locate = locate or (lambda key: (None, None))
+        locate = locate or (lambda key, row=None: (None, None))
         for k, v in (values or {}).items():
             key = f"{prefix}.{k}"
             src, line = locate(key)
             if k not in self.by_key:
                 raise ConfigError("unknown key", key=key, source=src, line=line,
                                   allowed=", ".join(self.by_key))
-            out[k] = self.by_key[k].check(v, key=key, source=src, line=line)
+            try:
+                out[k] = self.by_key[k].check(v, key=key, source=src, line=line)
+            except ConfigError as exc:
+                if exc.row is None:
+                    raise
+                raise exc.located(*locate(key, row=exc.row)) from None
         return out

@@ -16,8 +16,9 @@ import numpy as np
 from .results.record import Result, build_columns, summarise
 from .scenarios.build import Model, build_model
 from .scenarios.loader import Scenario
+from .errors import ConfigError
 from .solvers.base import SolverOptions
-from .solvers.registry import get_solver
+from .solvers.registry import check_name, get_solver
 
 AUDIT_WARNING = 1e-3   # relative energy-audit residual above which a run is flagged
 
@@ -55,6 +56,8 @@ def run_model(model: Model, *, method: str | None = None, options: SolverOptions
 
     ``progress`` shows a progress bar on standard error for runs longer than 2 s
     (with the integrators that report progress: SciPy's and CVODE)."""
+    if method is not None:
+        check_name(method, key="method")
     method = method or model.config["solver"]["method"]
     options = options or solver_options(model.config, model.input_spacing)
     bar = _ProgressBar(model.t_end) if progress else None
@@ -67,6 +70,11 @@ def run_model(model: Model, *, method: str | None = None, options: SolverOptions
             sol, coupling, _ = run_weak(model, method, options)
         else:
             sol = get_solver(method).solve(model.assembly.problem(), model.t_eval, options)
+    except ConfigError as exc:
+        # a setting refused while running (the master's cross-checks) is placed where it was set
+        if exc.key and not exc.source:
+            raise exc.located(*model.scenario.locate(exc.key, row=exc.row)) from None
+        raise
     finally:
         if bar is not None:
             bar.close()
@@ -101,19 +109,21 @@ def run_model(model: Model, *, method: str | None = None, options: SolverOptions
                   message=message, model=model)
 
 
-def simulate(scenario: Scenario | str = "cycle", overrides: list[str] | None = None, *,
+def simulate(scenario: Scenario | str = "cycle", overrides: list[str] | str | None = None, *,
              method: str | None = None, **solver_kwargs) -> Result:
     """Run a scenario (a built-in name, a TOML path or a loaded Scenario).
 
-    ``overrides`` are ``section.key=value`` strings; ``method`` and keyword solver
-    options (rtol, atol, h, max_step, first_step) override the scenario's [solver].
+    ``overrides`` are ``section.key=value`` strings (a single string is one
+    override); ``method`` and keyword solver options (rtol, atol, h, max_step,
+    first_step) override the scenario's [solver]. Write the result with
+    :meth:`Result.write`.
     """
-    model = build_model(scenario, overrides)
+    model = build_model(scenario, overrides, origin="override")
     options = solver_options(model.config, model.input_spacing)
     for k, v in solver_kwargs.items():
-        if not hasattr(options, k):
-            from .errors import ConfigError
-            raise ConfigError(f"unknown solver option {k!r}", allowed=", ".join(options.__dict__))
+        if not hasattr(options, k) or k == "progress":
+            raise ConfigError(f"unknown solver option {k!r}",
+                              allowed=", ".join(n for n in options.__dict__ if n != "progress"))
         setattr(options, k, v)
     return run_model(model, method=method, options=options)
 

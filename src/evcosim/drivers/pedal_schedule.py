@@ -54,23 +54,28 @@ BUILT_IN = {
 
 
 def schedule_rows(cfg: dict, source=None) -> np.ndarray:
-    """The (n, 3) table [t, gas, brake] the ``pedals`` section asks for, checked."""
+    """The (n, 3) table [t, gas, brake] the ``pedals`` section asks for, checked; an
+    error names the offending row (``ConfigError.row``, 0-based)."""
+    key = "pedals.points"
     if cfg["schedule"] != "table":
         if cfg["points"]:
-            raise ConfigError("points are only read when schedule = 'table'", key="pedals.points", source=source)
+            raise ConfigError("points are only read when schedule = 'table'", key=key, source=source,
+                              allowed="no points, or schedule = 'table'")
         return np.asarray(BUILT_IN[cfg["schedule"]], float)
     rows = cfg["points"]
     if not rows:
-        raise ConfigError("schedule = 'table' needs points", key="pedals.points", source=source,
+        raise ConfigError("schedule = 'table' needs points", key=key, source=source,
                           allowed="list of [t_s, gas, brake] rows")
-    arr = np.asarray(rows, float)
-    if arr.ndim != 2 or arr.shape[1] != 3:
-        raise ConfigError(f"rows must have 3 numbers, got shape {arr.shape}", key="pedals.points", source=source)
-    if np.any(np.diff(arr[:, 0]) <= 0):
-        raise ConfigError("times must increase strictly", key="pedals.points", source=source)
-    if np.any(arr[:, 1:] < 0) or np.any(arr[:, 1:] > 1):
-        raise ConfigError("pedal positions must lie in [0, 1]", key="pedals.points", source=source)
-    return arr
+    for i, r in enumerate(rows):
+        def bad(msg, allowed):
+            raise ConfigError(f"row {i + 1} {r!r}: {msg}", key=key, source=source, allowed=allowed, row=i)
+        if len(r) != 3:
+            bad(f"has {len(r)} numbers", "rows [t_s, gas, brake] of 3 numbers")
+        if i and r[0] <= rows[i - 1][0]:
+            bad(f"time {r[0]} s does not increase (previous row {rows[i - 1][0]} s)", "strictly increasing times")
+        if not (0.0 <= r[1] <= 1.0 and 0.0 <= r[2] <= 1.0):
+            bad("pedal positions must lie in [0, 1]", "gas and brake in [0, 1]")
+    return np.asarray(rows, float)
 
 
 def build(rows: np.ndarray, name: str = "driver"):

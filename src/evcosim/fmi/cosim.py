@@ -42,6 +42,8 @@ Connection file (TOML)::
 
 from __future__ import annotations
 
+import math
+import re
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -49,6 +51,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import ConfigError, ModelError
+from ..textfile import read_text
 
 #: keys of [cosim] handed to the master's options as they are
 PASSED = {"adaptive": str, "rtol": float, "atol": float, "H_min": float, "H_max": float,
@@ -105,14 +108,19 @@ def cosimulate(units, connections, *, step: float, t_end: float, t_start: float 
                              "warnings": list(res.warnings)})
 
 
-def native_unit(role: str, scenario: str = "full-throttle", overrides=None, name=None, **settings):
-    """An evcosim subsystem of ``scenario`` by role as a native co-simulation unit,
-    with the integrator settings of an exported FMU unless ``settings`` (method,
-    rtol, atol, max_step) say otherwise."""
-    from ..scenarios.loader import load_scenario
+def native_unit(role: str, scenario="full-throttle", overrides=None, name=None, *,
+                origin: str | tuple = "override", **settings):
+    """An evcosim subsystem of ``scenario`` (a name, a TOML path or a loaded Scenario)
+    by role as a native co-simulation unit, with the integrator settings of an
+    exported FMU unless ``settings`` (method, rtol, atol, max_step) say otherwise.
+    ``origin`` names the overrides in messages (see ``load_scenario``)."""
+    from ..scenarios.loader import Scenario, load_scenario
     from .slave import engine, subsystem_for
-    sc = load_scenario(scenario, list(overrides or []))
-    return engine(subsystem_for(role, sc.raw, source=sc.source), name or role, **settings)
+    from . import ROLES
+    if role not in ROLES:
+        raise ConfigError(f"no native subsystem {role!r}", allowed=", ".join(ROLES))
+    sc = scenario if isinstance(scenario, Scenario) else load_scenario(scenario, overrides, origin=origin)
+    return engine(subsystem_for(role, sc), name or role, **settings)
 
 
 def write_csv(res: CosimResult, path) -> Path:
@@ -126,24 +134,53 @@ def write_csv(res: CosimResult, path) -> Path:
     return path
 
 
+#: master options (WeakOptions fields) under the connection file's own key names
+FILE_KEY = {"H": "step_s", "gs_order": "sequence"}
+
+
+def _lines(path):
+    from ..scenarios.loader import key_lines
+    return key_lines(read_text(path))
+
+
+def _place(exc: ConfigError, src: str, lines: dict) -> ConfigError:
+    """A ConfigError without a place, named by the file's key and placed on its line."""
+    key = exc.key
+    if key and key.startswith("coupling."):
+        k = key.split(".", 1)[1]
+        key = f"cosim.{FILE_KEY.get(k, k)}"
+    line = lines.get(key, lines.get(key.split(".")[0])) if key else None
+    return ConfigError(exc.detail, key=key, source=src, line=line, allowed=exc.allowed)
+
+
 def load_connection_file(path):
     """Units, connections and settings from a connection file (see the module text)."""
-    from ..scenarios.loader import key_lines
+    from ..scenarios.loader import key_lines, load_scenario
+    from . import ROLES
     path = Path(path)
     if not path.is_file():
         raise ConfigError(f"no connection file {str(path)!r}")
-    text = path.read_text()
-    src, lines = str(path), key_lines(text)
+    src = str(path)
+    text = read_text(path, src)
+    lines = key_lines(text)
     try:
         raw = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"not valid TOML: {exc}", source=src) from None
+        m = re.search(r"line (\d+)", str(exc))
+        raise ConfigError(f"not valid TOML: {exc}", source=src, line=int(m.group(1)) if m else None) from None
 
     def fail(msg, key, allowed=None):
         return ConfigError(msg, key=key, source=src, line=lines.get(key, lines.get(key.split(".")[0])),
                            allowed=allowed)
 
+    def typed(value, kind, key, allowed):
+        if not isinstance(value, kind) or (kind is list and not all(isinstance(v, str) for v in value)):
+            raise fail(f"got {value!r}", key, allowed)
+        return value
+
     cs = raw.get("cosim", {})
+    if not isinstance(cs, dict):
+        raise fail("must be a [cosim] table", "cosim")
     known = {"scheme", "step_s", "t_end_s", "t_start_s", "order", "sequence", "output", "scenario", "set",
              "connections", *PASSED}
     for k in cs:
@@ -155,51 +192,92 @@ def load_connection_file(path):
     for k in ("step_s", "t_end_s"):
         if k not in cs:
             raise fail("missing", f"cosim.{k}")
+    ckey = "connections" if "connections" in raw else "cosim.connections"
     conns = raw.get("connections", cs.get("connections", []))
+    if not isinstance(conns, list):
+        raise fail(f"got {conns!r}", ckey, "a list of 'unit.output -> unit.input' strings")
     pairs = []
     for c in conns:
         if isinstance(c, str) and "->" in c:
             a, b = (s.strip() for s in c.split("->", 1))
-        elif isinstance(c, (list, tuple)) and len(c) == 2:
+        elif isinstance(c, (list, tuple)) and len(c) == 2 and all(isinstance(x, str) for x in c):
             a, b = c
         else:
-            raise fail(f"connection {c!r} must be 'unit.output -> unit.input'", "connections")
+            raise fail(f"connection {c!r} must be 'unit.output -> unit.input'", ckey)
         pairs.append((a, b))
-    scenario, overrides = cs.get("scenario", "full-throttle"), list(cs.get("set", []))
+    scenario = typed(cs.get("scenario", "full-throttle"), str, "cosim.scenario",
+                     "a built-in scenario name or a TOML file path")
+    overrides = cs.get("set", [])
+    overrides = typed([overrides] if isinstance(overrides, str) else overrides, list, "cosim.set",
+                      "a list of 'section.key=value' strings")
+    for k, kind, allowed in (("scheme", str, "a string"), ("output", str, "a file path"),
+                             ("sequence", list, "a list of unit names")):
+        if k in cs:
+            typed(cs[k], kind, f"cosim.{k}", allowed)
     specs = raw.get("units", {})
+    if not isinstance(specs, dict):
+        raise fail("must be [units.NAME] tables", "units")
     if not specs:
         raise fail("no [units.NAME] tables", "units")
+    # the scenario of the native units, its overrides placed on this file's `set` line
+    sc = None
+    if any(isinstance(spec, dict) and "native" in spec for spec in specs.values()):
+        try:
+            sc = load_scenario(scenario, overrides, origin=(src, lines.get("cosim.set")))
+        except ConfigError as exc:
+            if exc.source:
+                raise
+            raise fail(exc.detail, "cosim.scenario", exc.allowed) from None
     units = []
-    for name, spec in specs.items():
-        key = f"units.{name}"
-        if not isinstance(spec, dict) or ("fmu" in spec) == ("native" in spec):
-            raise fail("give exactly one of fmu = PATH or native = ROLE", key)
-        bad = set(spec) - {"fmu", "native", "start"}
-        if bad:
-            raise fail(f"unknown key(s) {sorted(bad)}", key, "fmu, native, start")
-        if "fmu" in spec:
-            from .unit import FmuUnit
-            fp = Path(spec["fmu"])
-            fp = fp if fp.is_absolute() else path.parent / fp
-            if not fp.is_file():
-                raise fail(f"no FMU file {str(fp)!r}", f"{key}.fmu")
-            units.append(FmuUnit(fp, name=name, start_values=spec.get("start")))
-        else:
-            if spec.get("start"):
-                raise fail("start values are for FMUs; set native parameters with cosim.set", key)
-            units.append(native_unit(spec["native"], scenario, overrides, name=name))
+    try:
+        for name, spec in specs.items():
+            key = f"units.{name}"
+            if not isinstance(spec, dict) or ("fmu" in spec) == ("native" in spec):
+                raise fail("give exactly one of fmu = PATH or native = ROLE", key)
+            bad = set(spec) - {"fmu", "native", "start"}
+            if bad:
+                raise fail(f"unknown key(s) {sorted(bad)}", key, "fmu, native, start")
+            if "fmu" in spec:
+                from .unit import FmuUnit
+                typed(spec["fmu"], str, f"{key}.fmu", "a path to an FMU file")
+                typed(spec.get("start", {}), dict, f"{key}.start", "a table of variable = value")
+                fp = Path(spec["fmu"])
+                fp = fp if fp.is_absolute() else path.parent / fp
+                if not fp.is_file():
+                    raise fail(f"no FMU file {str(fp)!r}", f"{key}.fmu")
+                units.append(FmuUnit(fp, name=name, start_values=spec.get("start")))
+            else:
+                if spec.get("start"):
+                    raise fail("start values are for FMUs; set native parameters with cosim.set", key)
+                if spec["native"] not in ROLES:
+                    raise fail(f"got {spec['native']!r}", f"{key}.native", ", ".join(ROLES))
+                try:
+                    units.append(native_unit(spec["native"], sc, name=name))
+                except ConfigError as exc:
+                    if exc.source:
+                        raise
+                    raise _place(exc, src, lines) from None
+    except BaseException:
+        for u in units:
+            if hasattr(u, "close"):
+                u.close()
+        raise
+
     def number(k, cast, default=None):
         if k not in cs:
             return default
-        try:
-            return cast(cs[k])
-        except (TypeError, ValueError):
-            raise fail(f"got {cs[k]!r}", f"cosim.{k}", "a number" if cast is float else "an integer") from None
+        v = cs[k]
+        ok = (isinstance(v, int) if cast is int else isinstance(v, (int, float)) and math.isfinite(v)) \
+            and not isinstance(v, bool)
+        if not ok:
+            raise fail(f"got {v!r}", f"cosim.{k}", "a finite number" if cast is float else "an integer")
+        return cast(v)
 
     settings = dict(step=number("step_s", float), t_end=number("t_end_s", float),
                     t_start=number("t_start_s", float, 0.0), scheme=cs.get("scheme", "jacobi"),
                     order=number("order", int, 0), sequence=cs.get("sequence"),
-                    **{k: number(k, PASSED[k]) for k in PASSED if k in cs})
+                    **{k: number(k, PASSED[k]) if PASSED[k] is not str else typed(cs[k], str, f"cosim.{k}", "a string")
+                       for k in PASSED if k in cs})
     output = cs.get("output")
     if output is not None:
         output = Path(output) if Path(output).is_absolute() else path.parent / output
@@ -215,8 +293,7 @@ def run_connection_file(path, output=None) -> tuple[CosimResult, Path | None]:
         except ConfigError as exc:
             if exc.source:
                 raise
-            key = exc.key.replace("coupling.", "cosim.") if exc.key else exc.key
-            raise ConfigError(exc.detail, key=key, source=str(path), allowed=exc.allowed) from None
+            raise _place(exc, str(path), _lines(path)) from None
         except ModelError as exc:
             raise ModelError(f"{path}: {exc}") from None
     finally:

@@ -72,7 +72,7 @@ def fmu_config(role: str, scenario: str = "full-throttle", overrides=None, *, me
     get_solver(method)  # unknown names fail here, not inside the FMU
     sc = load_scenario(scenario, list(overrides or []))
     raw = json.loads(json.dumps(sc.raw))      # TOML values only: plain JSON
-    sub = subsystem_for(role, raw, source=sc.source)
+    sub = subsystem_for(role, sc)
     return {
         "role": role, "model_identifier": _identifier(role),
         "description": f"evcosim {role} subsystem {sub.name!r} of scenario {sc.name!r}"

@@ -115,13 +115,16 @@ def engine(sub, name: str | None = None, *, method: str = DEFAULT_METHOD, rtol: 
                       options=SolverOptions(rtol=rtol, atol=atol, max_step=max_step or None))
 
 
-def subsystem_for(role: str, raw: dict, source: str = "FMU resources"):
-    """The subsystem of ``role`` built from a resolved scenario's raw sections."""
+def subsystem_for(role: str, raw, source: str = "FMU resources"):
+    """The subsystem of ``role`` built from a resolved scenario's raw sections, or from
+    a loaded Scenario (whose file lines and overrides then place any error)."""
     from ..errors import ConfigError
     from ..scenarios.build import build_model
     from ..scenarios.loader import Scenario
     import copy
-    sc = Scenario(raw=copy.deepcopy(raw), source=source)
+    import dataclasses
+    sc = dataclasses.replace(raw, raw=copy.deepcopy(raw.raw)) if isinstance(raw, Scenario) \
+        else Scenario(raw=copy.deepcopy(raw), source=source)
     model = build_model(sc)
     key = "vehicle" if role == "car" else role
     if key not in model.roles:
@@ -129,7 +132,7 @@ def subsystem_for(role: str, raw: dict, source: str = "FMU resources"):
     if role == "car" and model.config["scenario"]["vehicle_model"] != "longitudinal":
         raise ConfigError("role 'car' is the longitudinal car: the scenario's vehicle_model is "
                           f"{model.config['scenario']['vehicle_model']!r}", key="scenario.vehicle_model",
-                          allowed="longitudinal (or use role 'vehicle')")
+                          allowed="longitudinal (or use role 'vehicle')").located(*sc.locate("scenario.vehicle_model"))
     return model.assembly.by_name[model.roles[key]]
 
 

@@ -42,7 +42,26 @@ class Result:
         return self.status in ("success", "stopped")
 
     def __getitem__(self, name: str) -> np.ndarray:
-        return self.columns[name]
+        """A column by name; ``"time_s"`` is the time, as in the written table."""
+        if name == "time_s":
+            return self.t
+        try:
+            return self.columns[name]
+        except KeyError:
+            raise KeyError(f"no column {name!r}; the columns are time_s, {', '.join(self.columns)}") from None
+
+    def __contains__(self, name) -> bool:
+        return name == "time_s" or name in self.columns
+
+    def keys(self) -> list[str]:
+        """Column names of the written table: ``time_s``, then every column."""
+        return ["time_s", *self.columns]
+
+    def write(self, outdir, format: str = "parquet"):
+        """Write the time series (``"parquet"`` or ``"csv"``) and ``summary.json`` to the
+        folder ``outdir`` as ``evcosim run`` does; returns the folder's Path."""
+        from .writer import write_result
+        return write_result(self, outdir, format)
 
     def to_arrow(self):
         """A pyarrow Table with ``time_s`` and every column (units in the field metadata)."""

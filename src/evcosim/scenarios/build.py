@@ -65,7 +65,7 @@ VEHICLE_MODELS = {
 
 
 def _driver_pedals(cfg, sc, vehicle_name, m_eq):
-    rows = pedal_schedule.schedule_rows(cfg["pedals"], sc.source)
+    rows = pedal_schedule.schedule_rows(cfg["pedals"])
     sub = pedal_schedule.build(rows)
     return sub, [("driver.gas", "powertrain.gas"), ("driver.brake", "powertrain.brake")], None, rows[:, 0]
 
@@ -115,31 +115,39 @@ def resolve(sc: Scenario) -> dict:
     return cfg
 
 
-def build_model(sc: Scenario | str, overrides: list[str] | None = None) -> Model:
-    """Resolve the scenario and wire its subsystems into an :class:`Assembly`."""
-    if isinstance(sc, str):
-        sc = load_scenario(sc, overrides)
-    elif overrides:
-        from .loader import apply_override
-        for o in overrides:
-            apply_override(sc, o)
+def build_model(sc: Scenario | str, overrides: list[str] | str | None = None, *,
+                origin: str | tuple = "override") -> Model:
+    """Resolve the scenario and wire its subsystems into an :class:`Assembly`.
+
+    ``origin`` names the overrides in messages (see :func:`load_scenario`). A check
+    that fails while the subsystems are built (a value against another, a table's
+    row) is placed where its key was set: the file and line, or the override."""
+    if isinstance(sc, Scenario):
+        from .loader import apply_override, override_list
+        for o in override_list(overrides):
+            apply_override(sc, o, origin)
+    else:
+        sc = load_scenario(sc, overrides, origin=origin)
+    try:
+        return _build(sc)
+    except ConfigError as exc:
+        if exc.key and not exc.source:
+            raise exc.located(*sc.locate(exc.key, row=exc.row)) from None
+        raise
+
+
+def _build(sc: Scenario) -> Model:
     cfg = resolve(sc)
     top = cfg["scenario"]
     vsub, vconns, r_wheel, m_eq = VEHICLE_MODELS[top["vehicle_model"]][1](cfg)
-    try:
-        pt = powertrain.build(cfg, wheel_radius=r_wheel)
-    except ConfigError as exc:
-        if exc.key and not exc.source:
-            raise exc.located(*sc.locate(exc.key)) from None
-        raise
+    pt = powertrain.build(cfg, wheel_radius=r_wheel)
     dsub, dconns, cyc, knots = DRIVERS[top["driver"]][1](cfg, sc, vsub.name, m_eq)
     asm = Assembly([vsub, pt, dsub], vconns + dconns)
     t_end = top["t_end_s"]
     if t_end == 0.0:
         if cyc is None:
-            src, line = sc.locate("scenario.t_end_s")
             raise ConfigError("t_end_s must be > 0 for a pedal schedule", key="scenario.t_end_s",
-                              source=src, line=line, allowed="(0, inf) s")
+                              allowed="(0, inf) s")
         t_end = cyc.duration
     n = int(round(t_end / top["output_step_s"]))
     t_eval = np.linspace(0.0, t_end, n + 1) if abs(n * top["output_step_s"] - t_end) < 1e-9 * t_end \

@@ -20,11 +20,25 @@ from pathlib import Path
 
 from ..errors import ConfigError
 from ..params import Param, Schema
+from ..textfile import read_text
 
 HERE = Path(__file__).resolve().parent
 
+def solver_names() -> tuple[str, ...]:
+    """The integrator registry's names (imported only when a value is checked)."""
+    from ..solvers.registry import SOLVERS
+    return tuple(SOLVERS)
+
+
+def _solver_or_empty() -> tuple[str, ...]:
+    return ("",) + solver_names()
+
+
 SCENARIO = Schema("scenario", [
-    Param("name", "unnamed", "-", "scenario name (reports)", kind="str"),
+    # the name becomes the output folder's name: a plain file name, never a path
+    Param("name", "unnamed", "-", "scenario name (reports, the output folder out/<name>)", kind="str",
+          pattern=r"[\w\-][\w.\-]*", pattern_doc="a plain file name: letters, digits, '_', '-' and '.', "
+          "not starting with '.' (no '/', no '..')"),
     Param("description", "", "-", "one line on what it shows", kind="str"),
     Param("vehicle_model", "longitudinal", "-", "vehicle subsystem", kind="str",
           choices=("longitudinal", "bench")),
@@ -36,7 +50,7 @@ SCENARIO = Schema("scenario", [
 ], doc="what to simulate")
 
 SOLVER = Schema("solver", [
-    Param("method", "cvode-bdf", "-", "integrator (see `evcosim solvers`)", kind="str"),
+    Param("method", "cvode-bdf", "-", "integrator (see `evcosim list`)", kind="str", choices=solver_names),
     Param("rtol", 1e-6, "-", "relative tolerance", lo=1e-14, hi=0.1),
     Param("atol", 1.0, "-", "multiplier of the per-state absolute tolerance scales", lo=0.0, lo_open=True),
     Param("h_s", 0.0, "s", "fixed step of fixed-step methods (0: method default)", lo=0.0),
@@ -71,8 +85,9 @@ COUPLING = Schema("coupling", [
     Param("restart", "jump", "-", "restart a carried-on integrator where its inputs jump, always, or never",
           kind="str", choices=("jump", "always", "never")),
     Param("powertrain_method", "", "-", "integrator of the powertrain unit (empty: [solver] method)",
-          kind="str"),
-    Param("vehicle_method", "", "-", "integrator of the vehicle unit (empty: [solver] method)", kind="str"),
+          kind="str", choices=_solver_or_empty),
+    Param("vehicle_method", "", "-", "integrator of the vehicle unit (empty: [solver] method)", kind="str",
+          choices=_solver_or_empty),
     Param("powertrain_rate", 1, "-", "communication steps of the powertrain unit per macro step "
           "(multirate)", kind="int", lo=1),
     Param("vehicle_rate", 1, "-", "communication steps of the vehicle unit per macro step", kind="int", lo=1),
@@ -92,19 +107,30 @@ OUTPUT = Schema("output", [
 @dataclass
 class Scenario:
     """A parsed scenario: raw sections (validated later against the schemas), where
-    it came from, and the line of every key in its file."""
+    it came from, the line of every key in its file, and where each override came
+    from (``override_keys``: dotted key -> (source, line), e.g.
+    ``("--set battery.soc0=2", None)`` or the connection file and line of its ``set``)."""
 
     raw: dict
     source: str
     lines: dict = field(default_factory=dict)
     overrides: list = field(default_factory=list)
-    override_keys: set = field(default_factory=set)
+    override_keys: dict = field(default_factory=dict)
+    text: str = ""
 
-    def locate(self, key: str) -> tuple[str, int | None]:
-        """(source, line) where ``key`` (or its section) was set."""
+    def locate(self, key: str, row: int | None = None) -> tuple[str, int | None]:
+        """(source, line) where ``key`` (or its section) was set; ``row`` (0-based) of a
+        table-valued key gives the line of that row when the table spans lines."""
         if key in self.override_keys:
-            return "--set", None
-        return self.source, self.lines.get(key, self.lines.get(key.split(".")[0]))
+            return self.override_keys[key]
+        if key not in self.lines:
+            for k, where in self.override_keys.items():   # a section only an override names
+                if k.startswith(key + "."):
+                    return where
+        line = self.lines.get(key)
+        if line is not None and row is not None:
+            line = row_line(self.text, line, row) or line
+        return self.source, line if line is not None else self.lines.get(key.split(".")[0])
 
     def section(self, name: str) -> dict:
         return dict(self.raw.get(name, {}))
@@ -138,14 +164,72 @@ def key_lines(text: str) -> dict:
     return out
 
 
-def load_scenario(name_or_path: str, overrides: list[str] | None = None) -> Scenario:
-    """A built-in scenario by name or a TOML file by path, with overrides applied."""
+def row_line(text: str, key_line: int, row: int) -> int | None:
+    """1-based line where row ``row`` (0-based) of the array of arrays assigned on line
+    ``key_line`` starts, or None when it cannot be found (strings and comments are
+    skipped; the rows are the arrays at nesting depth 2)."""
+    lines = text.splitlines()
+    if not 0 < key_line <= len(lines):
+        return None
+    first = lines[key_line - 1]
+    depth, n, quote = 0, -1, ""
+    for ln in range(key_line - 1, len(lines)):
+        s = lines[ln] if ln != key_line - 1 else first[first.index("=") + 1:] if "=" in first else ""
+        i = 0
+        while i < len(s):
+            c = s[i]
+            if quote:
+                if c == "\\" and quote == '"':
+                    i += 1
+                elif c == quote:
+                    quote = ""
+            elif c in "\"'":
+                quote = c
+            elif c == "#":
+                break
+            elif c == "[":
+                depth += 1
+                if depth == 2:
+                    n += 1
+                    if n == row:
+                        return ln + 1
+            elif c == "]":
+                depth -= 1
+                if depth <= 0:
+                    return None
+            i += 1
+    return None
+
+
+def override_list(overrides) -> list[str]:
+    """Overrides as a list of ``section.key=value`` strings (one string is one override)."""
+    if overrides is None:
+        return []
+    if isinstance(overrides, str):
+        return [overrides]
+    out = list(overrides)
+    for o in out:
+        if not isinstance(o, str):
+            raise ConfigError(f"override {o!r} is not a string", allowed="'section.key=value' strings")
+    return out
+
+
+def load_scenario(name_or_path: str, overrides: list[str] | str | None = None, *,
+                  origin: str | tuple = "override") -> Scenario:
+    """A built-in scenario by name or a TOML file by path, with overrides applied.
+
+    ``origin`` says in messages where the overrides came from: a form (``"--set"``,
+    ``"override"``) that is followed by the override itself, or (source, line)."""
+    if not isinstance(name_or_path, (str, Path)):
+        raise ConfigError(f"a scenario is a built-in name or a TOML file path, got {name_or_path!r}",
+                          allowed=", ".join(built_in_names()) + " or a TOML file path")
+    name_or_path = str(name_or_path)
     path = built_in_path(name_or_path) if name_or_path in built_in_names() else Path(name_or_path)
     if not path.is_file():
         raise ConfigError(f"no built-in scenario and no file named {name_or_path!r}",
                           allowed=", ".join(built_in_names()) + " or a TOML file path")
-    text = path.read_text()
     src = str(path) if path.parent != HERE else f"{path.name} (built-in)"
+    text = read_text(path, src)
     try:
         raw = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
@@ -155,9 +239,9 @@ def load_scenario(name_or_path: str, overrides: list[str] | None = None) -> Scen
     for k, v in raw.items():
         if not isinstance(v, dict):
             raise ConfigError("top-level keys must be in a [section]", key=k, source=src, line=lines.get(k))
-    sc = Scenario(raw=raw, source=src, lines=lines)
-    for item in overrides or []:
-        apply_override(sc, item)
+    sc = Scenario(raw=raw, source=src, lines=lines, text=text)
+    for item in override_list(overrides):
+        apply_override(sc, item, origin)
     return sc
 
 
@@ -169,12 +253,21 @@ def parse_value(text: str):
         return text
 
 
-def apply_override(sc: Scenario, item: str) -> None:
-    """Apply one ``section.key=value`` override (validated with the rest)."""
-    if "=" not in item or "." not in item.split("=", 1)[0]:
-        raise ConfigError(f"override {item!r} is not of the form section.key=value", source="--set")
+def apply_override(sc: Scenario, item: str, origin: str | tuple = "override") -> None:
+    """Apply one ``section.key=value`` override (validated with the rest); messages
+    about it name ``origin`` (see :func:`load_scenario`)."""
+    where = (f"{origin} {item}", None) if isinstance(origin, str) else tuple(origin)
+    if not isinstance(item, str) or "=" not in item or "." not in item.split("=", 1)[0]:
+        raise ConfigError(f"override {item!r} is not of the form section.key=value", source=where[0],
+                          line=where[1], allowed="section.key=value")
     key, value = item.split("=", 1)
     section, k = key.strip().split(".", 1)
-    sc.raw.setdefault(section, {})[k] = parse_value(value.strip())
+    if not section or not k:
+        raise ConfigError(f"override {item!r} is not of the form section.key=value", source=where[0],
+                          line=where[1], allowed="section.key=value")
+    sec = sc.raw.setdefault(section, {})
+    if not isinstance(sec, dict):
+        raise ConfigError(f"override {item!r}: {section!r} is not a section", source=where[0], line=where[1])
+    sec[k] = parse_value(value.strip())
     sc.overrides.append(item)
-    sc.override_keys.add(f"{section}.{k}")
+    sc.override_keys[f"{section}.{k}"] = where

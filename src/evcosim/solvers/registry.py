@@ -27,9 +27,15 @@ SOLVERS: dict[str, type] = {
 }
 
 
+def check_name(name, *, key: str | None = "solver.method", source: str | None = None,
+               line: int | None = None) -> str:
+    """``name`` if it is a registered integrator, else a ConfigError listing them."""
+    if not isinstance(name, str) or name not in SOLVERS:
+        raise ConfigError(f"unknown integrator {name!r}", key=key, source=source, line=line,
+                          allowed=", ".join(SOLVERS))
+    return name
+
+
 def get_solver(name: str):
     """A new instance of the integrator registered as ``name``."""
-    cls = SOLVERS.get(name) if isinstance(name, str) else None
-    if cls is None:
-        raise ConfigError(f"unknown solver {name!r}", key="solver", allowed=", ".join(SOLVERS))
-    return cls()   # an error inside the constructor is its own, not "unknown solver"
+    return SOLVERS[check_name(name)]()   # an error inside the constructor is its own, not "unknown solver"

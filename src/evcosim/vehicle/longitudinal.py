@@ -142,8 +142,8 @@ def build(v: dict, *, driveline_inertia: float, name: str = "vehicle") -> Subsys
     L = v["wheelbase_m"]
     if v["cg_to_front_m"] > L:
         from ..errors import ConfigError
-        raise ConfigError(f"{v['cg_to_front_m']} m is behind the rear axle (wheelbase {L} m)",
-                          key="vehicle.cg_to_front_m", allowed=f"[0, {L}] m")
+        raise ConfigError(f"{v['cg_to_front_m']} m is behind the rear axle (vehicle.wheelbase_m = {L} m)",
+                          key="vehicle.cg_to_front_m", allowed=f"[0, {L}] m, at most vehicle.wheelbase_m")
     p = np.zeros(20)
     p[[M, RHO_CXA, G, F0, FV, FVN]] = (v["mass_kg"], v["air_density_kgm3"] * v["Cx"] * v["frontal_area_m2"],
                                        v["g_mps2"], v["f0"], v["fv"], v["fv_exponent"])
