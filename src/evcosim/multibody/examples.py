@@ -175,15 +175,17 @@ def chassis_on_springs(mass=400.0, inertia=(120.0, 400.0, 450.0), k=2.0e4, c=2.0
 
 
 def chain(n=10, length=0.3, mass=0.5, joint="revolute") -> Model:
-    """A hanging chain of n links about alternating x / y axes."""
+    """A hanging chain of n links about alternating x / y axes (a universal joint's
+    second axis is the other of the two)."""
     bodies, joints = [], []
     parent = "ground"
     for i in range(n):
         b = f"link{i}"
         bodies.append(Body(b, mass, com=(0, 0, -length / 2), inertia=_rod_inertia(mass, length, "z")))
-        ax = (1, 0, 0) if i % 2 == 0 else (0, 1, 0)
+        ax, other = ((1, 0, 0), (0, 1, 0)) if i % 2 == 0 else ((0, 1, 0), (1, 0, 0))
         joints.append(Joint(f"j{i}", joint, parent, b, point=(0, 0, -length if i else 0), axis=ax,
-                            axis2=(0, 1, 0) if joint == "universal" else None, q0=(0.1,) * (2 if joint == "universal" else 1)))
+                            axis2=other if joint == "universal" else None,
+                            q0=(0.1,) * (2 if joint == "universal" else 1)))
         parent = b
     return Model(f"chain{n}", bodies=bodies, joints=joints)
 

@@ -48,7 +48,8 @@ objects and cannot be saved.
 from __future__ import annotations
 
 import json
-from dataclasses import asdict, dataclass, fields
+import re
+from dataclasses import MISSING, asdict, dataclass, fields
 from pathlib import Path
 from typing import Callable
 
@@ -69,9 +70,55 @@ class MultibodyError(ModelError):
     """A multibody model that cannot be built or solved; names the body, joint or cut."""
 
 
+def _is_number(v) -> bool:
+    return isinstance(v, (int, float, np.integer, np.floating)) and not isinstance(v, (bool, np.bool_))
+
+
+def _array(value, what: str) -> np.ndarray:
+    """``value`` (a number, or nested lists of numbers of a regular shape) as a float
+    array of finite numbers; strings, booleans, mappings and ragged lists are refused."""
+    def leaves_ok(v):
+        if isinstance(v, np.ndarray):
+            return v.dtype.kind in "iuf"
+        if isinstance(v, (list, tuple)):
+            return all(leaves_ok(x) for x in v)
+        return _is_number(v)
+
+    if not leaves_ok(value):
+        raise MultibodyError(f"{what}: expected numbers, got {value!r}")
+    try:
+        a = np.asarray(value, dtype=float)
+    except ValueError:
+        raise MultibodyError(f"{what}: ragged rows, got {value!r}") from None
+    if not np.all(np.isfinite(a)):
+        raise MultibodyError(f"{what}: expected finite numbers, got {value!r}")
+    return a
+
+
+def _num(value, what: str, lo: float | None = None) -> float:
+    """A finite number (>= ``lo`` if given)."""
+    if not _is_number(value) or not np.isfinite(float(value)):
+        raise MultibodyError(f"{what}: expected a finite number, got {value!r}")
+    if lo is not None and float(value) < lo:
+        raise MultibodyError(f"{what}: {value!r} must be >= {lo:g}")
+    return float(value)
+
+
+def _name(value, what: str) -> str:
+    if not isinstance(value, str) or not value:
+        raise MultibodyError(f"{what}: expected a non-empty name, got {value!r}")
+    return value
+
+
+def _choice(value, what: str, allowed) -> str:
+    if not isinstance(value, str) or value not in allowed:
+        raise MultibodyError(f"{what}: got {value!r}; allowed {sorted(allowed)}")
+    return value
+
+
 def _vec3(value, what: str) -> tuple[float, float, float]:
-    a = np.asarray(value, dtype=float).ravel()
-    if a.size != 3 or not np.all(np.isfinite(a)):
+    a = _array(value, what).ravel()
+    if a.size != 3:
         raise MultibodyError(f"{what}: expected 3 finite numbers, got {value!r}")
     return (float(a[0]), float(a[1]), float(a[2]))
 
@@ -89,8 +136,8 @@ def _unit(value, what: str) -> tuple[float, float, float]:
 def _rotation(value, what: str):
     if value is None:
         return None
-    R = np.asarray(value, dtype=float)
-    if R.shape != (3, 3) or not np.all(np.isfinite(R)):
+    R = _array(value, what)
+    if R.shape != (3, 3):
         raise MultibodyError(f"{what}: expected a 3x3 rotation matrix")
     if np.abs(R.T @ R - np.eye(3)).max() > 1e-9 or np.linalg.det(R) < 0:
         raise MultibodyError(f"{what}: not a proper rotation matrix (orthonormal, det +1)")
@@ -98,7 +145,7 @@ def _rotation(value, what: str):
 
 
 def _inertia(value, what: str):
-    a = np.asarray(value, dtype=float)
+    a = _array(value, what)
     if a.size == 1:
         J = np.eye(3) * float(a)
     elif a.size == 3:
@@ -140,12 +187,12 @@ class Body:
     def __post_init__(self):
         if not isinstance(self.name, str) or not self.name or self.name == GROUND:
             raise MultibodyError(f"body name {self.name!r} is empty or reserved")
-        m = float(self.mass)
-        if not np.isfinite(m) or m < 0:
-            raise MultibodyError(f"body {self.name!r}: mass {self.mass!r} must be finite and >= 0")
-        object.__setattr__(self, "mass", m)
-        object.__setattr__(self, "com", _vec3(self.com, f"body {self.name!r} com"))
-        object.__setattr__(self, "inertia", _inertia(self.inertia, f"body {self.name!r}"))
+        w = f"body {self.name!r}"
+        object.__setattr__(self, "mass", _num(self.mass, f"{w} mass", lo=0.0))
+        object.__setattr__(self, "com", _vec3(self.com, f"{w} com"))
+        object.__setattr__(self, "inertia", _inertia(self.inertia, f"{w} inertia"))
+        if self.shape is not None and not isinstance(self.shape, dict):
+            raise MultibodyError(f"{w} shape: expected a mapping, got {self.shape!r}")
 
 
 @dataclass(frozen=True)
@@ -174,9 +221,11 @@ class Joint:
     qd0: tuple = ()
 
     def __post_init__(self):
-        w = f"joint {self.name!r}"
-        if self.type not in JOINT_DOF:
+        w = f"joint {_name(self.name, 'joint name')!r}"
+        if not isinstance(self.type, str) or self.type not in JOINT_DOF:
             raise MultibodyError(f"{w}: unknown type {self.type!r}; allowed {sorted(JOINT_DOF)}")
+        _name(self.parent, f"{w} parent")
+        _name(self.child, f"{w} child")
         object.__setattr__(self, "point", _vec3(self.point, f"{w} point"))
         object.__setattr__(self, "child_point", _vec3(self.child_point, f"{w} child_point"))
         if self.type in ("revolute", "prismatic", "cylindrical", "universal"):
@@ -192,13 +241,16 @@ class Joint:
             object.__setattr__(self, "axis2", a2)
         if self.type in ("spherical", "floating"):
             s = self.sequence
-            if len(s) != 3 or any(c not in "xyz" for c in s) or s[0] == s[1] or s[1] == s[2]:
+            if not isinstance(s, str) or len(s) != 3 or any(c not in "xyz" for c in s) or s[0] == s[1] or s[1] == s[2]:
                 raise MultibodyError(f"{w}: Euler sequence {s!r} must be three of x,y,z "
                                      "with no axis twice in a row")
         object.__setattr__(self, "orientation", _rotation(self.orientation, f"{w} orientation"))
         n = JOINT_DOF[self.type]
         for key in ("q0", "qd0"):
-            val = tuple(float(x) for x in np.atleast_1d(np.asarray(getattr(self, key), float)))
+            arr = _array(getattr(self, key), f"{w} {key}")
+            if arr.ndim > 1:
+                raise MultibodyError(f"{w} {key}: expected a list of numbers, got {getattr(self, key)!r}")
+            val = tuple(float(x) for x in np.atleast_1d(arr))
             if val and len(val) != n:
                 raise MultibodyError(f"{w}: {key} has {len(val)} values, the joint has {n} coordinates")
             object.__setattr__(self, key, val or (0.0,) * n)
@@ -228,12 +280,14 @@ class Driven:
     phase: float = 0.0
 
     def __post_init__(self):
-        w = f"driven coordinate {self.coordinate!r}"
-        if self.kind not in ("constant", "table", "spline", "harmonic"):
+        w = f"driven coordinate {_name(self.coordinate, 'driven coordinate')!r}"
+        if not isinstance(self.kind, str) or self.kind not in ("constant", "table", "spline", "harmonic"):
             raise MultibodyError(f"{w}: unknown kind {self.kind!r}; allowed constant, table, spline, harmonic")
+        for key in ("value", "offset", "amplitude", "frequency_hz", "phase"):
+            object.__setattr__(self, key, _num(getattr(self, key), f"{w} {key}"))
         if self.kind in ("table", "spline"):
-            t = np.asarray(self.t, float).ravel()
-            v = np.asarray(self.values, float).ravel()
+            t = _array(self.t, f"{w} t").ravel()
+            v = _array(self.values, f"{w} values").ravel()
             if t.size < 2 or t.size != v.size:
                 raise MultibodyError(f"{w}: t and values must have the same length >= 2")
             if np.any(np.diff(t) <= 0):
@@ -266,15 +320,22 @@ class Spring:
     damping_table: tuple | None = None
 
     def __post_init__(self):
-        w = f"spring {self.name!r}"
+        w = f"spring {_name(self.name, 'spring name')!r}"
+        _name(self.body_a, f"{w} body_a")
+        _name(self.body_b, f"{w} body_b")
         object.__setattr__(self, "point_a", _vec3(self.point_a, f"{w} point_a"))
         object.__setattr__(self, "point_b", _vec3(self.point_b, f"{w} point_b"))
+        for key in ("stiffness", "damping", "free_length"):
+            object.__setattr__(self, key, _num(getattr(self, key), f"{w} {key}", lo=0.0))
+        object.__setattr__(self, "preload", _num(self.preload, f"{w} preload"))
         for key in ("force_table", "damping_table"):
             tab = getattr(self, key)
             if tab is not None:
-                x, y = (np.asarray(c, float).ravel() for c in tab)
+                if not isinstance(tab, (list, tuple)) or len(tab) != 2:
+                    raise MultibodyError(f"{w} {key}: expected two rows (x values, force values), got {tab!r}")
+                x, y = (_array(c, f"{w} {key}").ravel() for c in tab)
                 if x.size < 2 or x.size != y.size or np.any(np.diff(x) <= 0):
-                    raise MultibodyError(f"{w}: {key} needs two equal-length rows, the first "
+                    raise MultibodyError(f"{w} {key}: needs two equal-length rows, the first "
                                          "strictly increasing, at least 2 points")
                 object.__setattr__(self, key, (tuple(map(float, x)), tuple(map(float, y))))
 
@@ -290,6 +351,13 @@ class JointSpring:
     damping: float = 0.0
     q_free: float = 0.0
 
+    def __post_init__(self):
+        w = f"joint spring {_name(self.name, 'joint spring name')!r}"
+        _name(self.coordinate, f"{w} coordinate")
+        for key in ("stiffness", "damping"):
+            object.__setattr__(self, key, _num(getattr(self, key), f"{w} {key}", lo=0.0))
+        object.__setattr__(self, "q_free", _num(self.q_free, f"{w} q_free"))
+
 
 @dataclass(frozen=True)
 class JointForce:
@@ -298,6 +366,9 @@ class JointForce:
 
     name: str
     coordinate: str
+
+    def __post_init__(self):
+        _name(self.coordinate, f"joint force {_name(self.name, 'joint force name')!r} coordinate")
 
 
 @dataclass(frozen=True)
@@ -312,8 +383,9 @@ class Wrench:
     frame: str = "global"
 
     def __post_init__(self):
+        _name(self.body, f"wrench {_name(self.name, 'wrench name')!r} body")
         object.__setattr__(self, "point", _vec3(self.point, f"wrench {self.name!r} point"))
-        if self.frame not in ("global", "body"):
+        if not isinstance(self.frame, str) or self.frame not in ("global", "body"):
             raise MultibodyError(f"wrench {self.name!r}: frame must be 'global' or 'body'")
 
     @property
@@ -332,6 +404,12 @@ class UserForce:
     name: str
     body: str
     func: Callable
+
+    def __post_init__(self):
+        w = f"user force {_name(self.name, 'user force name')!r}"
+        _name(self.body, f"{w} body")
+        if not callable(self.func):
+            raise MultibodyError(f"{w} func: expected a callable, got {self.func!r}")
 
 
 @dataclass(frozen=True)
@@ -357,15 +435,17 @@ class Cut:
     N_EQ = {"spherical": 3, "revolute": 5, "distance": 1}
 
     def __post_init__(self):
-        w = f"cut {self.name!r}"
-        if self.type not in self.N_EQ:
+        w = f"cut {_name(self.name, 'cut name')!r}"
+        _name(self.body_a, f"{w} body_a")
+        _name(self.body_b, f"{w} body_b")
+        if not isinstance(self.type, str) or self.type not in self.N_EQ:
             raise MultibodyError(f"{w}: unknown type {self.type!r}; allowed {sorted(self.N_EQ)}")
         object.__setattr__(self, "point_a", _vec3(self.point_a, f"{w} point_a"))
         object.__setattr__(self, "point_b", _vec3(self.point_b, f"{w} point_b"))
         conv = _unit if self.type == "revolute" else _vec3
         object.__setattr__(self, "axis_a", conv(self.axis_a, f"{w} axis_a"))
         object.__setattr__(self, "axis_b", conv(self.axis_b, f"{w} axis_b"))
-        object.__setattr__(self, "length", float(self.length))
+        object.__setattr__(self, "length", _num(self.length, f"{w} length", lo=0.0))
         if self.type == "distance" and not (float(self.length) > 0):
             raise MultibodyError(f"{w}: a distance rod needs length > 0")
         if self.body_a == self.body_b:
@@ -403,10 +483,24 @@ class Model:
     independent: tuple = ()
 
     def __post_init__(self):
+        w = f"model {self.name!r}"
+        if not isinstance(self.name, str):
+            raise MultibodyError(f"model name: expected a string, got {self.name!r}")
         for key in ("bodies", "joints", "cuts", "forces", "driven", "output_bodies", "independent"):
-            object.__setattr__(self, key, tuple(getattr(self, key)))
+            v = getattr(self, key)
+            if isinstance(v, (str, dict)) or not hasattr(v, "__iter__"):
+                raise MultibodyError(f"{w} {key}: expected a list, got {v!r}")
+            object.__setattr__(self, key, tuple(v))
+        for key in ("output_bodies", "independent"):
+            for n in getattr(self, key):
+                _name(n, f"{w} {key}")
         if self.output_coordinates is not None:
-            object.__setattr__(self, "output_coordinates", tuple(self.output_coordinates))
+            v = self.output_coordinates
+            if isinstance(v, (str, dict)) or not hasattr(v, "__iter__"):
+                raise MultibodyError(f"{w} output_coordinates: expected a list, got {v!r}")
+            object.__setattr__(self, "output_coordinates", tuple(v))
+            for n in self.output_coordinates:
+                _name(n, f"{w} output_coordinates")
         object.__setattr__(self, "gravity", _vec3(self.gravity, "gravity"))
         self.validate()
 
@@ -563,47 +657,72 @@ class Model:
 
     @classmethod
     def from_dict(cls, d: dict, source: str | None = None) -> "Model":
+        """A model from the file schema; errors name ``source`` (with the line of the
+        item when ``d`` comes from :func:`load`), the item and the key."""
         where = f"{source}: " if source else ""
         if not isinstance(d, dict):
             raise MultibodyError(f"{where}a model file must hold a mapping")
 
-        def make(kls, item, what):
+        def at(item, msg=""):
+            """The file and line of ``item``, or of its key that ``msg`` names first."""
+            line = getattr(item, "line", None)
+            m = re.match(r"[\w ]*'[^']*':? (\w+)", msg)
+            if m and m.group(1) in getattr(item, "key_lines", {}):
+                line = item.key_lines[m.group(1)]
+            return f"{source}:{line}: " if source and line else where
+
+        def items(key):
+            v = d.get(key)
+            if v is None:
+                return []
+            if not isinstance(v, list):
+                raise MultibodyError(f"{at(d)}{key}: expected a list of mappings, got {v!r}")
+            return v
+
+        def make(kls, item, what, i):
             if not isinstance(item, dict):
-                raise MultibodyError(f"{where}{what}: expected a mapping, got {item!r}")
+                raise MultibodyError(f"{at(d)}{what} #{i + 1}: expected a mapping, got {item!r}")
+            label = f"{what} {item.get('name', item.get('coordinate', f'#{i + 1}'))!r}"
             allowed = {f.name for f in fields(kls)}
             bad = set(item) - allowed
             if bad:
-                raise MultibodyError(f"{where}{what} {item.get('name', '')!r}: unknown keys "
-                                     f"{sorted(bad)}; allowed {sorted(allowed)}")
+                raise MultibodyError(f"{at(item)}{label}: unknown keys {sorted(bad)}; allowed {sorted(allowed)}")
+            missing = [f.name for f in fields(kls) if f.name not in item
+                       and f.default is MISSING and f.default_factory is MISSING]
+            if missing:
+                raise MultibodyError(f"{at(item)}{label}: missing keys {missing}")
             try:
                 return kls(**item)
-            except TypeError as e:
-                raise MultibodyError(f"{where}{what} {item.get('name', '')!r}: {e}") from None
+            except MultibodyError as e:
+                raise MultibodyError(f"{at(item, str(e))}{e}") from None
 
         extra = set(d) - {"name", "gravity", "bodies", "joints", "cuts", "driven", "forces",
                           "output_bodies", "output_coordinates", "independent"}
         if extra:
             raise MultibodyError(f"{where}unknown model keys {sorted(extra)}")
         forces = []
-        for f in d.get("forces") or []:
-            f = dict(f)
-            kind = f.pop("type", None)
-            if kind not in FORCE_TYPES or kind == "user":
-                raise MultibodyError(f"{where}force {f.get('name', '')!r}: type {kind!r}; allowed "
+        for i, f in enumerate(items("forces")):
+            if not isinstance(f, dict):
+                raise MultibodyError(f"{at(d)}force #{i + 1}: expected a mapping with a type key, got {f!r}")
+            kind = f.get("type")
+            if not isinstance(kind, str) or kind not in FORCE_TYPES or kind == "user":
+                raise MultibodyError(f"{at(f)}force {f.get('name', f'#{i + 1}')!r}: type {kind!r}; allowed "
                                      f"{sorted(k for k in FORCE_TYPES if k != 'user')}")
-            forces.append(make(FORCE_TYPES[kind], f, "force"))
+            g = type(f)((k, v) for k, v in f.items() if k != "type")
+            g.__dict__.update(getattr(f, "__dict__", {}))
+            forces.append(make(FORCE_TYPES[kind], g, "force", i))
         try:
             return cls(name=d.get("name", "model"),
-                       bodies=[make(Body, b, "body") for b in d.get("bodies") or []],
-                       joints=[make(Joint, j, "joint") for j in d.get("joints") or []],
-                       cuts=[make(Cut, c, "cut") for c in d.get("cuts") or []],
-                       driven=[make(Driven, x, "driven") for x in d.get("driven") or []],
+                       bodies=[make(Body, b, "body", i) for i, b in enumerate(items("bodies"))],
+                       joints=[make(Joint, j, "joint", i) for i, j in enumerate(items("joints"))],
+                       cuts=[make(Cut, c, "cut", i) for i, c in enumerate(items("cuts"))],
+                       driven=[make(Driven, x, "driven", i) for i, x in enumerate(items("driven"))],
                        forces=forces, gravity=d.get("gravity", (0.0, 0.0, -9.81)),
                        output_bodies=d.get("output_bodies") or (),
                        output_coordinates=d.get("output_coordinates"),
                        independent=d.get("independent") or ())
         except MultibodyError as e:
-            if source and not str(e).startswith(where):
+            if source and not str(e).startswith(source):
                 raise MultibodyError(f"{where}{e}") from None
             raise
 
@@ -629,21 +748,86 @@ def save(model: Model, path) -> None:
         raise MultibodyError(f"{path}: unknown model file type (use .yaml, .yml or .json)")
 
 
+class _Mapping(dict):
+    """A mapping read from a model file, with the 1-based ``line`` it starts on and
+    the line of each key (``key_lines``)."""
+
+    line = None
+    key_lines: dict = {}
+
+
+def _yaml_loader():
+    """A safe YAML loader that refuses duplicate keys (as TOML does) and records the
+    line of every mapping."""
+    import yaml
+
+    class Loader(yaml.SafeLoader):
+        def construct_mapping(self, node, deep=False):
+            seen = {}
+            for key_node, _ in node.value:
+                if key_node.tag == "tag:yaml.org,2002:merge":
+                    continue
+                key = self.construct_object(key_node, deep=True)
+                try:
+                    hash(key)
+                except TypeError:
+                    continue      # an unhashable key: the base class reports it
+                if key in seen:
+                    raise yaml.constructor.ConstructorError(
+                        None, None, f"duplicate key {key!r} (first on line {seen[key]})", key_node.start_mark)
+                seen[key] = key_node.start_mark.line + 1
+            return super().construct_mapping(node, deep=deep)
+
+    def mapping(loader, node):
+        data = _Mapping()
+        data.line = node.start_mark.line + 1
+        data.key_lines = {k.value: k.start_mark.line + 1 for k, _ in node.value if isinstance(k.value, str)}
+        yield data
+        data.update(loader.construct_mapping(node))
+
+    Loader.add_constructor("tag:yaml.org,2002:map", mapping)
+    return Loader
+
+
+def _json_mapping(pairs):
+    out = _Mapping()
+    for k, v in pairs:
+        if k in out:
+            raise ValueError(f"duplicate key {k!r}")
+        out[k] = v
+    return out
+
+
 def load(path) -> Model:
-    """Read a model written by :func:`save` (or by hand in the same schema)."""
+    """Read a model written by :func:`save` (or by hand in the same schema).
+
+    The file must be UTF-8; a duplicated key, a wrong type or a value out of range is
+    one :class:`MultibodyError` naming the file (and line), the item and the key."""
+    from ..errors import ConfigError
+    from ..textfile import read_text
     path = Path(path)
-    text = path.read_text()
-    if path.suffix.lower() in (".yaml", ".yml"):
+    suffix = path.suffix.lower()
+    if suffix not in (".yaml", ".yml", ".json"):
+        raise MultibodyError(f"{path}: unknown model file type (use .yaml, .yml or .json)")
+    try:
+        text = read_text(path)
+    except ConfigError as e:
+        raise MultibodyError(str(e)) from None
+    if suffix in (".yaml", ".yml"):
         import yaml
         try:
-            d = yaml.safe_load(text)
+            d = yaml.load(text, Loader=_yaml_loader())
         except yaml.YAMLError as e:
-            raise MultibodyError(f"{path}: not valid YAML: {e}") from None
-    elif path.suffix.lower() == ".json":
+            mark = getattr(e, "problem_mark", None)
+            what = " ".join(str(x) for x in (getattr(e, "context", None), getattr(e, "problem", None)) if x) \
+                or str(e).splitlines()[0]
+            line = f":{mark.line + 1}" if mark is not None else ""
+            raise MultibodyError(f"{path}{line}: not valid YAML: {what}") from None
+    else:
         try:
-            d = json.loads(text)
+            d = json.loads(text, object_pairs_hook=_json_mapping)
         except json.JSONDecodeError as e:
             raise MultibodyError(f"{path}:{e.lineno}: not valid JSON: {e.msg}") from None
-    else:
-        raise MultibodyError(f"{path}: unknown model file type (use .yaml, .yml or .json)")
+        except ValueError as e:
+            raise MultibodyError(f"{path}: not valid JSON: {e}") from None
     return Model.from_dict(d, source=str(path))

@@ -1,6 +1,8 @@
 """Tree mass matrix and bias forces against brute force (differentiation of the kinetic
 energy built from body poses only), and positive definiteness on random configurations."""
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -38,10 +40,18 @@ def _kinetic_fd(s, z, zd):
     return T
 
 
-@pytest.mark.parametrize("seed", [1, 2])
-def test_mass_matrix_and_bias_against_brute_force(seed):
+def _universal_chain(n):
+    return replace(ex.chain(n, joint="universal"), gravity=(0.0, 0.0, 0.0))
+
+
+@pytest.mark.parametrize("build, seed", [
+    (lambda: ex.random_tree(5, seed=1, gravity=(0, 0, 0)), 1),
+    (lambda: ex.random_tree(5, seed=2, gravity=(0, 0, 0)), 2),
+    (lambda: _universal_chain(3), 3),          # universal joints in series
+])
+def test_mass_matrix_and_bias_against_brute_force(build, seed):
     # tolerance 1e-8 relative to the largest entry
-    s = MultibodySystem(ex.random_tree(5, seed=seed, gravity=(0, 0, 0)))
+    s = MultibodySystem(build())
     rng = np.random.default_rng(seed)
     n = s.nz
     z, zd = rng.uniform(-1, 1, n), rng.uniform(-1, 1, n)
@@ -84,3 +94,13 @@ def test_mass_matrix_symmetric_positive_definite():
     Mi = s.reduced_mass_matrix(0.0, s.y0)
     assert np.abs(Mi - Mi.T).max() < 1e-9 * np.abs(Mi).max()
     assert np.linalg.eigvalsh(Mi).min() > 0.0
+
+
+@pytest.mark.parametrize("n", [2, 5])
+def test_universal_chain_builds_with_perpendicular_axes(n):
+    m = ex.chain(n, joint="universal")
+    assert len(m.coordinates) == 2 * n
+    for j in m.joints:
+        assert j.type == "universal" and abs(np.dot(j.axis, j.axis2)) == 0.0
+    s = MultibodySystem(m)
+    assert s.nz == 2 * n and np.linalg.eigvalsh(s.mass_matrix(np.full(s.nz, 0.3))[0]).min() > 0.0
