@@ -145,12 +145,14 @@ def _lines(path):
 
 def _place(exc: ConfigError, src: str, lines: dict) -> ConfigError:
     """A ConfigError without a place, named by the file's key and placed on its line."""
-    key = exc.key
+    key, detail = exc.key, exc.detail
     if key and key.startswith("coupling."):
         k = key.split(".", 1)[1]
         key = f"cosim.{FILE_KEY.get(k, k)}"
+        if k in FILE_KEY and len(k) > 1:      # the message's own mention of the internal name
+            detail = re.sub(rf"\b{k}\b", FILE_KEY[k], detail)
     line = lines.get(key, lines.get(key.split(".")[0])) if key else None
-    return ConfigError(exc.detail, key=key, source=src, line=line, allowed=exc.allowed)
+    return ConfigError(detail, key=key, source=src, line=line, allowed=exc.allowed)
 
 
 def load_connection_file(path):
