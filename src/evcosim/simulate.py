@@ -15,12 +15,15 @@ import numpy as np
 
 from .results.record import Result, build_columns, summarise
 from .scenarios.build import Model, build_model
-from .scenarios.loader import Scenario
+from .scenarios.loader import SOLVER, Scenario
 from .errors import ConfigError
 from .solvers.base import SolverOptions
 from .solvers.registry import check_name, get_solver
 
 AUDIT_WARNING = 1e-3   # relative energy-audit residual above which a run is flagged
+#: keyword solver options of :func:`simulate` -> their [solver] keys (checked by the same schema)
+SOLVER_KEYS = {"rtol": "rtol", "atol": "atol", "h": "h_s", "first_step": "first_step_s",
+               "max_step": "max_step_s", "max_steps": "max_steps"}
 
 
 def solver_options(cfg: dict, input_spacing: float = float("inf")) -> SolverOptions:
@@ -121,9 +124,13 @@ def simulate(scenario: Scenario | str = "cycle", overrides: list[str] | str | No
     model = build_model(scenario, overrides, origin="override")
     options = solver_options(model.config, model.input_spacing)
     for k, v in solver_kwargs.items():
-        if not hasattr(options, k) or k == "progress":
-            raise ConfigError(f"unknown solver option {k!r}",
-                              allowed=", ".join(n for n in options.__dict__ if n != "progress"))
+        if k not in SOLVER_KEYS:
+            raise ConfigError(f"unknown solver option {k!r}", allowed=", ".join(SOLVER_KEYS))
+        if v is not None or k in ("h", "first_step", "max_step"):   # None: the method's choice
+            key = SOLVER_KEYS[k]
+            v = v if v is None else SOLVER.by_key[key].check(v, key=f"solver.{key}", source=f"{k}={v!r}")
+        if k in ("h", "first_step", "max_step") and v == 0:
+            v = None        # 0 means the method's choice, as in the [solver] section
         setattr(options, k, v)
     return run_model(model, method=method, options=options)
 

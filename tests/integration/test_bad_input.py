@@ -172,6 +172,12 @@ def test_python_api_names_the_override_as_given():
         simulate("full-throttle", [5])
     with pytest.raises(ConfigError, match="method: unknown integrator 'euler'.*rk4"):
         simulate("full-throttle", method="euler")
+    with pytest.raises(ConfigError, match=r"rtol=-1: solver.rtol: -1.0 is out of range .*1e-14"):
+        simulate("full-throttle", rtol=-1)
+    with pytest.raises(ConfigError, match=r"h='big': solver.h_s: expected a number"):
+        simulate("full-throttle", h="big")
+    with pytest.raises(ConfigError, match="unknown solver option 'tol'.*rtol"):
+        simulate("full-throttle", tol=1e-3)
 
 
 def test_python_api_single_override_time_column_and_write(tmp_path):

@@ -128,6 +128,11 @@ class FmuUnit:
             if v is None:
                 raise ModelError(f"{self.path.name}: no variable {name!r} to set")
             vr = [v.valueReference]
+            number = isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+            if v.type in ("Real", "Integer", "Enumeration") and not number \
+                    or v.type in ("Integer", "Enumeration") and value != int(value) \
+                    or v.type == "Boolean" and not isinstance(value, bool):
+                raise ModelError(f"{self.path.name}: start value of {name!r} ({v.type}) got {value!r}")
             if v.type == "Real":
                 f.setReal(vr, [float(value)])
             elif v.type in ("Integer", "Enumeration"):
