@@ -24,6 +24,7 @@ from ..textfile import read_text
 
 HERE = Path(__file__).resolve().parent
 
+
 def solver_names() -> tuple[str, ...]:
     """The integrator registry's names (imported only when a value is checked)."""
     from ..solvers.registry import SOLVERS

@@ -80,6 +80,16 @@ CASES = [
     (("    mass: 1.0\n", "    mass: 1.0\n    mass: 2.0\n"), ["duplicate key 'mass'", "first on line 4"], 5),
     (("name: m\n", "name: m\nname: n\n"), ["duplicate key 'name'"], 2),
     (("    child: arm\n", ""), ["joint 'hinge'", "missing keys ['child']"], 8),
+    (("forces:\n", "driven:\n  - coordinate: hinge\n    kind: harmonic\n    amplitude: big\nforces:\n"),
+     ["driven coordinate 'hinge' amplitude", "'big'"], 17),
+    (("forces:\n", "driven:\n  - coordinate: hinge\n    kind: table\n    t: [0, 1]\n    values: [0, .inf]\n"
+      "forces:\n"), ["driven coordinate 'hinge' values", "finite"], 18),
+    (("forces:\n", "cuts:\n  - name: rod\n    type: distance\n    body_a: arm\n    point_a: [0, 0, 0]\n"
+      "    body_b: ground\n    point_b: [0, 0, 1]\n    length: .nan\nforces:\n"), ["cut 'rod' length", "finite"], 21),
+    (("forces:\n", "cuts:\n  - name: rod\n    type: distance\n    body_a: arm\n    point_a: [0, 0, 0]\n"
+      "    body_b: ground\n    point_b: [0, 0, 1]\n    length: 1\n    axis_a: [a, b, c]\nforces:\n"),
+     ["cut 'rod' axis_a", "expected numbers"], 22),
+    (("forces:\n", "output_bodies: arm\nforces:\n"), ["output_bodies", "expected a list"], None),
 ]
 
 
