@@ -125,12 +125,15 @@ native = "driver"
 
 # (edit of the connection file, what the message must name, line, what it must not name)
 CONNECTION_CASES = [
-    (("step_s = 0.01", "step_s = 0"), ["cosim.step_s", "(0, inf)"], 7, ["cosim.H", "coupling"]),
+    (("step_s = 0.01", "step_s = 0"), ["cosim.step_s", "(0.0, inf) s"], 7, ["cosim.H", "coupling"]),
     (("step_s = 0.01", "step_s = \"fast\""), ["cosim.step_s", "'fast'", "number"], 7, []),
     (("step_s = 0.01", "step_s = true"), ["cosim.step_s"], 7, []),
     (("t_end_s = 0.05", "t_end_s = nan"), ["cosim.t_end_s"], 8, []),
     (("t_end_s = 0.05", "t_end_s = 0.05\norder = 1.5"), ["cosim.order", "integer"], 9, []),
-    (("t_end_s = 0.05", "t_end_s = 0.05\norder = 5"), ["cosim.order", "0, 1, 2"], 9, []),
+    (("t_end_s = 0.05", "t_end_s = 0.05\norder = 5"), ["cosim.order", "[0, 2]"], 9, []),
+    (("t_end_s = 0.05", "t_end_s = 0.05\nrtol = -1"), ["cosim.rtol", "out of range"], 9, []),
+    (("t_end_s = 0.05", "t_end_s = 0.05\nH_max = 0"), ["cosim.H_max", "(0.0, inf) s"], 9, []),
+    (("t_end_s = 0.05", "t_end_s = 0.05\nmax_iterations = 0"), ["cosim.max_iterations"], 9, []),
     (("t_end_s = 0.05", "t_end_s = 0.05\nsequence = [\"driver\"]"), ["cosim.sequence", "every unit"], 9,
      ["gs_order"]),
     (('native = "vehicle"', 'native = "motor"'), ["units.vehicle.native", "'motor'", "powertrain", "car"], 14, []),

@@ -136,6 +136,10 @@ def write_csv(res: CosimResult, path) -> Path:
 
 #: master options (WeakOptions fields) under the connection file's own key names
 FILE_KEY = {"H": "step_s", "gs_order": "sequence"}
+#: numeric [cosim] keys checked against the range of a scenario's [coupling] key
+#: (H_max against H_min_s's: any positive step)
+SCHEMA_KEY = {"step_s": "macro_step_s", "order": "order", "rtol": "rtol", "atol": "atol", "H_min": "H_min_s",
+              "H_max": "H_min_s", "max_iterations": "max_iterations", "iteration_tol": "iteration_tol"}
 
 
 def _lines(path):
@@ -157,7 +161,7 @@ def _place(exc: ConfigError, src: str, lines: dict) -> ConfigError:
 
 def load_connection_file(path):
     """Units, connections and settings from a connection file (see the module text)."""
-    from ..scenarios.loader import key_lines, load_scenario
+    from ..scenarios.loader import COUPLING, key_lines, load_scenario
     from . import ROLES
     path = Path(path)
     if not path.is_file():
@@ -273,6 +277,9 @@ def load_connection_file(path):
             and not isinstance(v, bool)
         if not ok:
             raise fail(f"got {v!r}", f"cosim.{k}", "a finite number" if cast is float else "an integer")
+        if k in SCHEMA_KEY:     # the range of the scenario's [coupling] key of the same meaning
+            f = fail("", f"cosim.{k}")
+            COUPLING.by_key[SCHEMA_KEY[k]].check(v, key=f.key, source=f.source, line=f.line)
         return cast(v)
 
     settings = dict(step=number("step_s", float), t_end=number("t_end_s", float),
