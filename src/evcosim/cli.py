@@ -2,12 +2,15 @@
 
 Bad input prints one line naming the key, file and line and what is allowed, and
 exits 2; a run that ends on a physical limit or a solver failure writes its
-partial results, says why, and exits 1. No tracebacks for either.
+partial results, says why, and exits 1. No tracebacks for either. Output places
+are checked before a run; a reader that closes standard output early
+(``evcosim run | head -1``) ends the command quietly after its files are written.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from pathlib import Path
 
@@ -43,7 +46,8 @@ def print_summary(summary: dict, out=None):
           + (f" ({summary['message']})" if summary.get("message") else ""), file=out)
     for key, label, unit in SUMMARY_ROWS:
         if key in fig:
-            print(f"  {label:<28} {_fmt(fig[key]):>12} {unit if fig[key] is not None else ''}", file=out)
+            print(f"  {label:<28} {_fmt(fig[key]):>12} {unit if fig[key] is not None else ''}".rstrip(),
+                  file=out)
     au = summary.get("energy_audit", {})
     if au:
         print(f"  {'energy audit residual':<28} {au['relative_residual']:>12.2e} of "
@@ -55,26 +59,32 @@ def print_summary(summary: dict, out=None):
           f"{s['n_jac']} Jacobians, {s['wall_time_s'] * 1e3:.1f} ms", file=out)
 
 
+def default_outdir(model) -> Path:
+    """``out/<scenario name>``, and ``-<cycle>`` for a cycle run (the built-in cycle's
+    name or the stem of a cycle file), so runs of different cycles keep apart."""
+    name = model.config["scenario"]["name"]
+    return Path("out") / (f"{name}-{model.cycle.name}" if model.cycle is not None else name)
+
+
 def cmd_run(args) -> int:
-    from .results.writer import write_result
+    from .results.writer import check_output_dir, write_result
     from .scenarios.build import build_model
     from .simulate import run_model, solver_options
 
     model = build_model(args.scenario, args.set)
     options = solver_options(model.config, model.input_spacing)
     method = args.method or model.config["solver"]["method"]
+    outdir = check_output_dir(args.out or default_outdir(model), key="--out" if args.out else None)
     result = run_model(model, method=method, options=options, progress=sys.stderr.isatty() and not args.quiet)
-    outdir = Path(args.out) if args.out else Path("out") / model.config["scenario"]["name"]
     fmt = args.format or model.config["output"]["format"]
     write_result(result, outdir, fmt)
-    if not args.quiet:
-        print_summary(result.summary)
-        print(f"  results in {outdir}/")
+    files = []
     if args.plot or model.config["output"]["plots"]:
         from .results.figures import write_figures
         files = write_figures(result.t, result.columns, result.units, outdir, result.summary)
-        if not args.quiet:
-            print(f"  {len(files)} figures in {outdir}/")
+    if not args.quiet:   # after the files: a closed standard output loses nothing
+        print_summary(result.summary)
+        print(f"  results{f' and {len(files)} figures' if files else ''} in {outdir}/")
     if not result.ok:
         print(f"evcosim: {result.message} (partial results written to {outdir}/)", file=sys.stderr)
         return 1
@@ -83,9 +93,10 @@ def cmd_run(args) -> int:
 
 def cmd_plot(args) -> int:
     from .results.figures import write_figures
-    from .results.writer import read_result
+    from .results.writer import check_output_dir, read_result
     t, cols, units, summary = read_result(args.outdir)
-    files = write_figures(t, cols, units, args.to or args.outdir, summary)
+    to = check_output_dir(args.to, key="--to") if args.to else args.outdir
+    files = write_figures(t, cols, units, to, summary)
     for f in files:
         print(f)
     return 0
@@ -128,19 +139,32 @@ def cmd_params(args) -> int:
     return 0
 
 
+def _numbers(text: str) -> tuple:
+    """Comma-separated numbers; a word that is not one stays text (refused by the check)."""
+    def one(x):
+        try:
+            return float(x)
+        except ValueError:
+            return x.strip()
+    return tuple(one(x) for x in text.split(","))
+
+
 def cmd_study(args) -> int:
-    from .study import format_table, run_study, work_precision_plot
+    from .results.writer import check_output_dir
+    from .study import DEFAULT_STEPS, check_settings, format_table, notes, run_study, work_precision_plot
     methods = args.methods.split(",") if args.methods else None
-    rtols = tuple(float(x) for x in args.rtols.split(","))
-    rows, _ = run_study(args.scenario, args.set, methods=methods, rtols=rtols, repeats=args.repeats,
-                        progress=lambda r: print(f"  {r.method} {r.setting}: {r.status}, {r.wall_ms:.1f} ms, "
-                                                 f"error {r.error:.1e}", file=sys.stderr))
-    table = format_table(rows)
-    print(table)
-    out = Path(args.out) if args.out else Path("out") / f"study-{Path(args.scenario).stem}"
+    rtols = _numbers(args.rtols)
+    check_settings(methods, rtols, DEFAULT_STEPS, args.repeats, prefix="--")
+    out = check_output_dir(args.out or Path("out") / f"study-{Path(args.scenario).stem}",
+                           key="--out" if args.out else None)
+    rows, ref = run_study(args.scenario, args.set, methods=methods, rtols=rtols, repeats=args.repeats,
+                          progress=lambda r: print(f"  {r.method} {r.setting}: {r.status}, {r.wall_ms:.1f} ms, "
+                                                   f"error {r.error:.1e}", file=sys.stderr))
+    table = format_table(rows) + "\n\n" + notes(ref)
     out.mkdir(parents=True, exist_ok=True)
     (out / "study.md").write_text(table + "\n")
     work_precision_plot(rows, out / "work_precision.png")
+    print(table)
     print(f"table and work-precision diagram in {out}/", file=sys.stderr)
     return 0
 
@@ -153,7 +177,8 @@ def parser() -> argparse.ArgumentParser:
     r.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE",
                    help="override a scenario value (repeatable)")
     r.add_argument("--method", help="integrator (overrides solver.method)")
-    r.add_argument("--out", help="output folder (default out/<scenario name>)")
+    r.add_argument("--out", help="output folder (default out/<scenario name>, out/<scenario name>-<cycle> "
+                                 "for a cycle run)")
     r.add_argument("--format", choices=("parquet", "csv"), help="time-series format")
     r.add_argument("--plot", action="store_true", help="also write the figures")
     r.add_argument("--quiet", action="store_true", help="print nothing on success")
@@ -167,7 +192,7 @@ def parser() -> argparse.ArgumentParser:
     st.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE")
     st.add_argument("--methods", help="comma-separated integrators (default: all)")
     st.add_argument("--rtols", default="1e-3,1e-5,1e-7", help="comma-separated relative tolerances")
-    st.add_argument("--repeats", type=int, default=3)
+    st.add_argument("--repeats", type=int, default=3, help="timed runs per setting (median; after a warm-up)")
     st.add_argument("--out", help="folder for study.md and work_precision.png")
     st.set_defaults(func=cmd_study)
     sub.add_parser("list", help="built-in scenarios, solvers and cycles").set_defaults(func=cmd_list)
@@ -189,13 +214,25 @@ def main(argv=None) -> int:
         ap.print_help()
         return 2
     try:
-        return args.func(args)
-    except EvcosimError as exc:
-        print(f"evcosim: error: {exc}", file=sys.stderr)
-        return exc.exit_code
-    except KeyboardInterrupt:
-        print("evcosim: interrupted", file=sys.stderr)
-        return 130
+        try:
+            code = args.func(args)
+        except EvcosimError as exc:
+            print(f"evcosim: error: {exc}", file=sys.stderr)
+            code = exc.exit_code
+        except KeyboardInterrupt:
+            print("evcosim: interrupted", file=sys.stderr)
+            code = 130
+        sys.stdout.flush()    # a closed pipe shows here, not at interpreter exit
+        return code
+    except BrokenPipeError:
+        # the reader of standard output has gone (`evcosim run | head -1`); the files are
+        # written. Quiet exit as the Python docs advise (signal module, note on SIGPIPE):
+        # point stdout at devnull so the final flush at exit cannot raise again.
+        try:
+            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        except (AttributeError, OSError, ValueError):
+            pass
+        return 1
 
 
 if __name__ == "__main__":

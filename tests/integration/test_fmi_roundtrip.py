@@ -188,7 +188,7 @@ native = "driver"
 ''')
     assert main(["cosim", str(conn)]) == 0
     text = (tmp_path / "cosim.csv").read_text().splitlines()
-    assert text[0].startswith("t [s],") and "driver.gas [-]" in text[0] and "vehicle.V [m/s]" in text[0]
+    assert text[0].startswith("time_s [s],") and "driver.gas [-]" in text[0] and "vehicle.V [m/s]" in text[0]
     assert len(text) == 1 + 101
     # the same as native units of the same scenario
     conn2 = tmp_path / "native.toml"

@@ -9,8 +9,21 @@ from __future__ import annotations
 import sys
 
 
+def _check_export_options(args) -> None:
+    """The numeric options in the ranges of the scenario's [solver] keys, and a
+    writable --out, before anything is built."""
+    from pathlib import Path
+    from ..results.writer import check_output_dir, check_output_file
+    from ..scenarios.loader import SOLVER
+    for opt, key in (("rtol", "rtol"), ("atol", "atol"), ("max_step", "max_step_s")):
+        SOLVER.by_key[key].check(getattr(args, opt), key="--" + opt.replace("_", "-"))
+    out = Path(args.out)   # a .fmu file, else a folder for <ModelIdentifier>.fmu (as build_fmu)
+    (check_output_file if out.suffix == ".fmu" else check_output_dir)(out, key="--out")
+
+
 def cmd_fmu_export(args) -> int:
     from .export import build_fmu
+    _check_export_options(args)
     path = build_fmu(args.role, args.scenario, args.set, dest=args.out, method=args.method,
                      rtol=args.rtol, atol=args.atol, max_step=args.max_step)
     if not args.quiet:

@@ -120,7 +120,7 @@ def write_csv(res: CosimResult, path) -> Path:
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     names = list(res.columns)
-    header = ",".join(["t [s]"] + [f"{n} [{res.units[n]}]" if res.units[n] else n for n in names])
+    header = ",".join(["time_s [s]"] + [f"{n} [{res.units[n]}]" if res.units[n] else n for n in names])
     data = np.column_stack([res.t] + [res.columns[n] for n in names])
     np.savetxt(path, data, delimiter=",", header=header, comments="", fmt="%.17g")
     return path
@@ -166,6 +166,13 @@ def load_connection_file(path):
             raise fail(f"connection {c!r} must be 'unit.output -> unit.input'", "connections")
         pairs.append((a, b))
     scenario, overrides = cs.get("scenario", "full-throttle"), list(cs.get("set", []))
+    output = cs.get("output")
+    if output is not None:   # checked before any unit is loaded or run
+        from ..results.writer import check_output_file
+        if not isinstance(output, str) or not output:
+            raise fail(f"got {output!r}", "cosim.output", "a CSV file path")
+        output = Path(output) if Path(output).is_absolute() else path.parent / output
+        check_output_file(output, key="cosim.output", source=src, line=lines.get("cosim.output"))
     specs = raw.get("units", {})
     if not specs:
         raise fail("no [units.NAME] tables", "units")
@@ -200,14 +207,14 @@ def load_connection_file(path):
                     t_start=number("t_start_s", float, 0.0), scheme=cs.get("scheme", "jacobi"),
                     order=number("order", int, 0), sequence=cs.get("sequence"),
                     **{k: number(k, PASSED[k]) for k in PASSED if k in cs})
-    output = cs.get("output")
-    if output is not None:
-        output = Path(output) if Path(output).is_absolute() else path.parent / output
     return units, pairs, settings, output
 
 
 def run_connection_file(path, output=None) -> tuple[CosimResult, Path | None]:
     """Load, run and (if an output is given here or in the file) write the CSV."""
+    if output is not None:
+        from ..results.writer import check_output_file
+        check_output_file(output, key="--out")
     units, pairs, settings, out_file = load_connection_file(path)
     try:
         try:

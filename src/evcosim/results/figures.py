@@ -1,18 +1,23 @@
 """The figure set of a run, as PNG files (matplotlib, no screen needed).
 
 Each figure is a function ``fig(t, cols, units, ax, summary) -> bool`` registered in
-``FIGURES``; a figure
-whose signals the run lacks (the bench has no wheel slip) is skipped.
+``FIGURES``; a figure whose signals the run lacks (the bench has no wheel slip) is
+skipped. matplotlib is imported when figures are drawn, so the names of
+``FIGURES`` (the files a run folder may hold) cost nothing to read.
 """
 
 from __future__ import annotations
 
 from pathlib import Path
 
-import matplotlib
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
+def _meta(summary, *keys):
+    """summary[k0][k1]..., or None where a level is missing or not a table."""
+    for k in keys:
+        if not isinstance(summary, dict):
+            return None
+        summary = summary.get(k)
+    return summary
 
 
 def _find(cols, suffix):
@@ -75,21 +80,22 @@ def _speeds(t, cols, units, ax, summary):
     if v is None:
         return False
     ax.plot(t, cols[v], label="vehicle speed")
-    r = (summary or {}).get("parameters", {}).get("vehicle", {}).get("wheel_radius_m")
-    if "vehicle.omega_f" in cols and r:
+    r = _meta(summary, "parameters", "vehicle", "wheel_radius_m")
+    if "vehicle.omega_f" in cols and isinstance(r, (int, float)) and r > 0:
         ax.plot(t, cols["vehicle.omega_f"] * r * 3.6, "--", label="driven wheel surface speed (omega r)")
     return _speed_axes(ax, "wheel and vehicle speed")
 
 
 def _tracking(t, cols, units, ax, summary):
-    if "driver.v_target" not in cols:
-        return False
     v = _find(cols, ".speed_kmh")
+    if "driver.v_target" not in cols or v is None:
+        return False
     ax.plot(t, cols["driver.v_target"] * 3.6, label="target", color="k", lw=1)
     ax.plot(t, cols[v], label="actual", color="C0", lw=1)
     ax.fill_between(t, cols["driver.v_target"] * 3.6 - 2, cols["driver.v_target"] * 3.6 + 2,
                     color="k", alpha=0.1, label="+-2 km/h")
-    return _speed_axes(ax, "cycle: target against actual speed")
+    name = _meta(summary, "scenario", "cycle")
+    return _speed_axes(ax, f"{name if isinstance(name, str) else 'cycle'}: target against actual speed")
 
 
 FIGURES = {
@@ -109,11 +115,16 @@ FIGURES = {
 
 
 def write_figures(t, cols, units, outdir, summary=None) -> list[Path]:
-    """Write every applicable figure to ``outdir``; returns the files written."""
+    """Write every applicable figure to ``outdir`` and remove the files of those that
+    do not apply (left by another run); returns the files written."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
     out = Path(outdir)
     out.mkdir(parents=True, exist_ok=True)
     files = []
     for name, fn in FIGURES.items():
+        (out / f"{name}.png").unlink(missing_ok=True)
         fig, ax = plt.subplots(figsize=(8, 4.5), dpi=100)
         try:
             if fn(t, cols, units, ax, summary):
