@@ -198,15 +198,16 @@ MARKERS = ("o", "s", "^", "v", "D", "P", "X", "*", "h", "<", ">", "p", "d", "H",
 
 def work_precision_figure(rows: list[StudyRow]):
     """The work-precision diagram as a matplotlib Figure: one line per integrator
-    (colour and marker), the legend outside the axes."""
+    (colour and marker) through its settings in the order given, the legend outside
+    the axes."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     fig, ax = plt.subplots(figsize=(9, 5), dpi=100)
     for k, m in enumerate(dict.fromkeys(r.method for r in rows)):
         pts = [(r.wall_ms, max(r.error, 1e-16)) for r in rows if r.method == m and r.status == "success"]
-        if pts:
-            x, y = zip(*sorted(pts))
+        if pts:    # joined in the order of the settings (loose to tight), not of the noisy times
+            x, y = zip(*pts)
             ax.loglog(x, y, "-", marker=MARKERS[k % len(MARKERS)], color=f"C{k % 10}", label=m)
     ax.set_xlabel("wall time [ms]")
     ax.set_ylabel("max relative error against the reference [-]")
