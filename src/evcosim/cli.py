@@ -129,6 +129,9 @@ def cmd_show(args) -> int:
 def cmd_params(args) -> int:
     from .scenarios.build import DRIVERS, VEHICLE_MODELS, COMMON
     schemas = list(COMMON.values()) + [v[0] for v in VEHICLE_MODELS.values()] + [d[0] for d in DRIVERS.values()]
+    if args.section and args.section not in {s.section for s in schemas}:
+        from .errors import ConfigError
+        raise ConfigError(f"no section {args.section!r}", allowed=", ".join(dict.fromkeys(s.section for s in schemas)))
     for s in schemas:
         if args.section and s.section != args.section:
             continue

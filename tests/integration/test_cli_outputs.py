@@ -135,6 +135,14 @@ def test_study_and_plot_refuse_bad_places(a_file, tmp_path, monkeypatch, capsys)
     _one_line(err)
 
 
+def test_write_result_from_python_refuses_a_bad_folder(a_file):
+    from evcosim.errors import ConfigError
+    from evcosim.results.writer import write_result
+    r = evcosim.simulate.simulate("full-throttle", ["scenario.t_end_s=0.2"])
+    with pytest.raises(ConfigError, match="a_file' is a file, not a folder"):
+        write_result(r, a_file / "run")
+
+
 def test_place_checks_leave_nothing_behind(tmp_path):
     target = tmp_path / "new" / "deeper"
     assert check_output_dir(target) == target
@@ -248,6 +256,13 @@ def test_fmu_export_checks_numbers_against_the_solver_schema(option, value, key,
     _one_line(err)
     section, k = key.split(".")
     assert f"{option}: " in err and SOLVER.by_key[k].allowed() in err
+
+
+def test_params_refuses_an_unknown_section(capsys):
+    code, out, err = _run(["params", "bogus"], capsys)
+    assert code == 2 and out == ""
+    _one_line(err)
+    assert "no section 'bogus'" in err and "battery" in err and "solver" in err
 
 
 # -- run folders ---------------------------------------------------------------------------
