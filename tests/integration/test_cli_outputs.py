@@ -254,8 +254,7 @@ def test_fmu_export_checks_numbers_against_the_solver_schema(option, value, key,
     code, _, err = _run(["fmu-export", "powertrain", option, value, "--out", str(tmp_path / "p.fmu")], capsys)
     assert code == 2
     _one_line(err)
-    section, k = key.split(".")
-    assert f"{option}: " in err and SOLVER.by_key[k].allowed() in err
+    assert f"{option}: " in err and SOLVER.by_key[key.split(".")[1]].allowed() in err
 
 
 def test_params_refuses_an_unknown_section(capsys):
