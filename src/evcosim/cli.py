@@ -195,7 +195,7 @@ def parser() -> argparse.ArgumentParser:
     st.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE")
     st.add_argument("--methods", help="comma-separated integrators (default: all)")
     st.add_argument("--rtols", default="1e-3,1e-5,1e-7", help="comma-separated relative tolerances")
-    st.add_argument("--repeats", type=int, default=3, help="timed runs per setting (median; after a warm-up)")
+    st.add_argument("--repeats", type=int, default=3, help="timed runs per setting (the shortest counts; after a warm-up)")
     st.add_argument("--out", help="folder for study.md and work_precision.png")
     st.set_defaults(func=cmd_study)
     sub.add_parser("list", help="built-in scenarios, solvers and cycles").set_defaults(func=cmd_list)

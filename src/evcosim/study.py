@@ -1,7 +1,7 @@
 """The integrator study: every integrator and setting on one scenario, against a
 tight-tolerance reference.
 
-For each (integrator, rtol) or (rk4, h) it records the median wall time of
+For each (integrator, rtol) or (rk4, h) it records the shortest wall time of
 ``repeats`` runs after an untimed warm-up run (compilation, first-call costs),
 steps, rejected steps, right-hand side evaluations, the status, the error against
 the reference (largest deviation over the output times of each physical state and
@@ -30,7 +30,6 @@ settings' errors.
 
 from __future__ import annotations
 
-import statistics
 import time
 from dataclasses import dataclass
 
@@ -120,15 +119,17 @@ def _reference(model, method, rtol, atol):
 
 
 def _timed(model, method, options, repeats):
-    """Median wall time [s] of ``repeats`` runs after one untimed warm-up run (numba
-    compilation or a cache load, a solver's first-call set-up), and the last Result."""
+    """Shortest wall time [s] of ``repeats`` runs after one untimed warm-up run (numba
+    compilation or a cache load, a solver's first-call set-up), and the last Result.
+    The shortest, as the timeit module advises: other processes taking the CPU only
+    add time (measured on a shared machine: runs of 2 ms took 10 ms one time in two)."""
     r = run_model(model, method=method, options=options)      # warm-up, not timed
     times = []
     for _ in range(repeats):
         t0 = time.perf_counter()
         r = run_model(model, method=method, options=options)
         times.append(time.perf_counter() - t0)
-    return statistics.median(times), r
+    return min(times), r
 
 
 def run_study(scenario: str, overrides=None, methods=None, rtols=DEFAULT_RTOLS, steps=DEFAULT_STEPS,
@@ -188,7 +189,7 @@ def notes(ref) -> str:
         f"atol = {cfg['atol']:g} * min(1, rtol / {cfg['rtol']:g}). With atol held, the error stops falling "
         "where a signal is small (the currents at the start, the field current where field weakening "
         "begins) and the absolute tolerance rules.",
-        "Wall times are medians of the timed runs after one untimed warm-up run per setting.",
+        "Wall times are the shortest of the timed runs after one untimed warm-up run per setting.",
     ])
 
 
