@@ -128,7 +128,7 @@ def write_csv(res: CosimResult, path) -> Path:
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     names = list(res.columns)
-    header = ",".join(["t [s]"] + [f"{n} [{res.units[n]}]" if res.units[n] else n for n in names])
+    header = ",".join(["time_s [s]"] + [f"{n} [{res.units[n]}]" if res.units[n] else n for n in names])
     data = np.column_stack([res.t] + [res.columns[n] for n in names])
     np.savetxt(path, data, delimiter=",", header=header, comments="", fmt="%.17g")
     return path
@@ -216,10 +216,16 @@ def load_connection_file(path):
     overrides = cs.get("set", [])
     overrides = typed([overrides] if isinstance(overrides, str) else overrides, list, "cosim.set",
                       "a list of 'section.key=value' strings")
-    for k, kind, allowed in (("scheme", str, "a string"), ("output", str, "a file path"),
-                             ("sequence", list, "a list of unit names")):
+    for k, kind, allowed in (("scheme", str, "a string"), ("sequence", list, "a list of unit names")):
         if k in cs:
             typed(cs[k], kind, f"cosim.{k}", allowed)
+    output = cs.get("output")
+    if output is not None:   # checked before any unit is loaded or run
+        from ..results.writer import check_output_file
+        if not isinstance(output, str) or not output:
+            raise fail(f"got {output!r}", "cosim.output", "a CSV file path")
+        output = Path(output) if Path(output).is_absolute() else path.parent / output
+        check_output_file(output, key="cosim.output", source=src, line=lines.get("cosim.output"))
     specs = raw.get("units", {})
     if not isinstance(specs, dict):
         raise fail("must be [units.NAME] tables", "units")
@@ -287,14 +293,14 @@ def load_connection_file(path):
                     order=number("order", int, 0), sequence=cs.get("sequence"),
                     **{k: number(k, PASSED[k]) if PASSED[k] is not str else typed(cs[k], str, f"cosim.{k}", "a string")
                        for k in PASSED if k in cs})
-    output = cs.get("output")
-    if output is not None:
-        output = Path(output) if Path(output).is_absolute() else path.parent / output
     return units, pairs, settings, output
 
 
 def run_connection_file(path, output=None) -> tuple[CosimResult, Path | None]:
     """Load, run and (if an output is given here or in the file) write the CSV."""
+    if output is not None:
+        from ..results.writer import check_output_file
+        check_output_file(output, key="--out")
     units, pairs, settings, out_file = load_connection_file(path)
     try:
         try:
