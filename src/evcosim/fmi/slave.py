@@ -24,9 +24,12 @@ Variables
   used: these parameters set the accuracy, so an importer cannot change the
   model's answer by accident.
 
-Units are given as ``unit`` attributes (with their ``UnitDefinitions``) and in
-the descriptions. The model structure declares the output dependencies from the
-subsystem's feedthrough (none for the car, so importers see no algebraic loop).
+Units are given as ``unit`` attributes and in the descriptions; the
+``UnitDefinitions`` give each unit's SI base-unit exponents and factor
+(:mod:`evcosim.fmi.si`). The ``DefaultExperiment`` is the scenario's: start 0,
+stop ``scenario.t_end_s``, step ``coupling.macro_step_s``. The model structure declares the output
+dependencies (``Outputs`` and ``InitialUnknowns``) from the subsystem's
+feedthrough (none for the car, so importers see no algebraic loop).
 
 Stepping: inputs are held constant over each ``fmi2DoStep`` (no input
 derivatives, ``canInterpolateInputs = false``) and the subsystem is integrated
@@ -133,6 +136,13 @@ def subsystem_for(role: str, raw: dict, source: str = "FMU resources"):
     return model.assembly.by_name[model.roles[key]]
 
 
+def default_experiment(cfg: dict) -> tuple[float, float]:
+    """(stop time, communication step) [s] of an FMU's ``DefaultExperiment``: the
+    scenario's ``t_end_s`` and its weak-coupling macro step ``coupling.macro_step_s``."""
+    res = cfg["resolved"]
+    return float(res["scenario"]["t_end_s"]), float(res["coupling"]["macro_step_s"])
+
+
 class EvcosimSlaveMixin:
     """FMI 2.0 co-simulation slave of one evcosim subsystem (mix into ``Fmi2Slave``)."""
 
@@ -160,6 +170,9 @@ class EvcosimSlaveMixin:
         self._u = np.zeros(sub.n_u)
         self._v = np.zeros(sub.n_v)
         self._v_valid = False
+        from pythonfmu.default_experiment import DefaultExperiment
+        t_end, step = default_experiment(cfg)
+        self.default_experiment = DefaultExperiment(start_time=0.0, stop_time=t_end, step_size=step)
         s = cfg["solver"]
         self.rtol, self.atol, self.max_step, self.method = \
             float(s["rtol"]), float(s["atol"]), float(s["max_step"]), str(s["method"])
@@ -282,10 +295,11 @@ class EvcosimSlaveMixin:
     def to_xml(self, model_options=dict()) -> Element:
         root = super().to_xml(model_options)
         sub = self._sub
+        from .si import base_unit_attributes
         used = sorted({sub.units.get(n, "") for n in (*sub.inputs, *sub.outputs, *sub.states)} - {""})
         defs = Element("UnitDefinitions")
         for u in used:
-            SubElement(defs, "Unit", name=u)
+            SubElement(SubElement(defs, "Unit", name=u), "BaseUnit", base_unit_attributes(u))
         children = list(root)
         pos = next(k for k, c in enumerate(children) if c.tag == "CoSimulation") + 1
         root.insert(pos, defs)
@@ -302,4 +316,9 @@ class EvcosimSlaveMixin:
         if outs is not None:
             for unk in outs:
                 unk.set("dependencies", deps)
+            # the outputs are initial="calculated" (the default without a start value): FMI 2.0
+            # (2.2.8) lists them as initial unknowns, with the same dependencies as in steps
+            init = SubElement(root.find("ModelStructure"), "InitialUnknowns")
+            for unk in outs:
+                SubElement(init, "Unknown", index=unk.get("index"), dependencies=deps)
         return root
