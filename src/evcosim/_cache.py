@@ -16,13 +16,13 @@ from pathlib import Path
 _PKG = Path(__file__).resolve().parent
 
 
-def fingerprint() -> str:
-    """sha1 (12 hex) over the package's Python sources."""
+def fingerprint(pkg: Path = _PKG) -> str:
+    """sha1 (12 hex) over the Python sources of the package in folder ``pkg``."""
     h = hashlib.sha1()
-    for f in sorted(_PKG.rglob("*.py")):
-        if "__pycache__" in f.parts:
+    for f in sorted(pkg.rglob("*.py")):
+        if "__pycache__" in f.relative_to(pkg).parts:
             continue
-        h.update(f.relative_to(_PKG).as_posix().encode())
+        h.update(f.relative_to(pkg).as_posix().encode())
         h.update(f.read_bytes())
     return h.hexdigest()[:12]
 

@@ -10,13 +10,13 @@ import sys
 
 
 def cmd_fmu_export(args) -> int:
-    from .export import build_fmu
-    path = build_fmu(args.role, args.scenario, args.set, dest=args.out, method=args.method,
+    from .export import build_fmu, check_destination, host_note
+    path = build_fmu(args.role, args.scenario, args.set, dest=check_destination(args.out), method=args.method,
                      rtol=args.rtol, atol=args.atol, max_step=args.max_step)
     if not args.quiet:
         print(f"FMU of the {args.role} ({args.scenario}"
               + (f", {', '.join(args.set)}" if args.set else "") + f") in {path}")
-        print("  FMI 2.0 co-simulation; needs a Python with evcosim installed at run time")
+        print(f"  FMI 2.0 co-simulation; {host_note(path)}")
     return 0
 
 
@@ -44,7 +44,8 @@ def add_commands(sub) -> None:
     """Add ``fmu-export`` and ``cosim`` to the main parser's subcommands."""
     from . import DEFAULT_ATOL, DEFAULT_METHOD, DEFAULT_RTOL, ROLES   # (no numpy at start-up)
     e = sub.add_parser("fmu-export", help="export the powertrain or the car as an FMI 2.0 "
-                                          "co-simulation FMU (needs Python + evcosim at run time)")
+                                          "co-simulation FMU (needs a Python with numpy, numba, "
+                                          "scikit-sundae at run time)")
     e.add_argument("role", choices=ROLES)
     e.add_argument("--scenario", default="full-throttle", help="built-in name or TOML file")
     e.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE",

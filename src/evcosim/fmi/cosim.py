@@ -25,6 +25,11 @@ Connection file (TOML)::
     rtol = 1e-4                   # optional: error weights of the adaptive step
     max_iterations = 20           # optional: iterated scheme
     iteration_tol = 1e-8          # optional: iterated scheme
+    refresh_feedthrough = true    # optional (default true): after each macro step, set the
+                                  # inputs of units with direct feedthrough to their sources'
+                                  # new values and re-read their outputs, so the values at a
+                                  # communication point are consistent; false keeps the
+                                  # outputs of fmi2DoStep as they are (as plain FMI masters do)
     output = "cosim.csv"          # optional; relative to this file
     scenario = "full-throttle"    # for native units (optional, default full-throttle)
     set = ["battery.soc0=0.7"]    # overrides of that scenario (optional)
@@ -145,7 +150,7 @@ def load_connection_file(path):
 
     cs = raw.get("cosim", {})
     known = {"scheme", "step_s", "t_end_s", "t_start_s", "order", "sequence", "output", "scenario", "set",
-             "connections", *PASSED}
+             "connections", "refresh_feedthrough", *PASSED}
     for k in cs:
         if k not in known:
             raise fail(f"unknown key {k!r}", f"cosim.{k}", ", ".join(sorted(known)))
@@ -183,7 +188,10 @@ def load_connection_file(path):
             fp = fp if fp.is_absolute() else path.parent / fp
             if not fp.is_file():
                 raise fail(f"no FMU file {str(fp)!r}", f"{key}.fmu")
-            units.append(FmuUnit(fp, name=name, start_values=spec.get("start")))
+            try:
+                units.append(FmuUnit(fp, name=name, start_values=spec.get("start")))
+            except ModelError as exc:
+                raise fail(f"{fp.name}: {exc}", f"{key}.fmu") from None
         else:
             if spec.get("start"):
                 raise fail("start values are for FMUs; set native parameters with cosim.set", key)
@@ -196,10 +204,13 @@ def load_connection_file(path):
         except (TypeError, ValueError):
             raise fail(f"got {cs[k]!r}", f"cosim.{k}", "a number" if cast is float else "an integer") from None
 
+    refresh = cs.get("refresh_feedthrough", True)
+    if not isinstance(refresh, bool):
+        raise fail(f"got {refresh!r}", "cosim.refresh_feedthrough", "true, false")
     settings = dict(step=number("step_s", float), t_end=number("t_end_s", float),
                     t_start=number("t_start_s", float, 0.0), scheme=cs.get("scheme", "jacobi"),
                     order=number("order", int, 0), sequence=cs.get("sequence"),
-                    **{k: number(k, PASSED[k]) for k in PASSED if k in cs})
+                    refresh_feedthrough=refresh, **{k: number(k, PASSED[k]) for k in PASSED if k in cs})
     output = cs.get("output")
     if output is not None:
         output = Path(output) if Path(output).is_absolute() else path.parent / output

@@ -35,16 +35,51 @@ import numpy as np
 from ..errors import ModelError
 
 
+def _one_line(text) -> str:
+    return " ".join(str(text).split())
+
+
+def read_description(path):
+    """The model description of the FMU at ``path``, checked as FMPy checks it
+    (the schema, then :func:`fmpy.validation.validate_model_description`).
+
+    Raises :class:`~evcosim.errors.ModelError` with a one-line reason for a file
+    that is not a zip archive, an archive without ``modelDescription.xml`` (an
+    empty zip among them), XML that does not parse and a description that does
+    not validate (the first problem, and how many more)."""
+    import zipfile
+    from fmpy import read_model_description
+    from fmpy.model_description import ValidationError
+    from fmpy.validation import validate_model_description
+    if not zipfile.is_zipfile(path):
+        raise ModelError("not an FMU: the file is not a zip archive")
+    with zipfile.ZipFile(path) as z:
+        names = z.namelist()
+    if "modelDescription.xml" not in names:
+        raise ModelError("not an FMU: " + ("the zip archive is empty" if not names else
+                                            "the archive has no modelDescription.xml"))
+    try:
+        md = read_model_description(str(path), validate=True)
+        problems = validate_model_description(md)
+    except ValidationError as exc:
+        problems = list(exc.problems) or [str(exc)]
+    except Exception as exc:       # lxml's syntax errors, missing attributes: not a description
+        raise ModelError(f"modelDescription.xml cannot be read: {_one_line(exc)}") from None
+    if problems:
+        more = f" (and {len(problems) - 1} more)" if len(problems) > 1 else ""
+        raise ModelError(f"modelDescription.xml does not validate: {_one_line(problems[0])}{more}")
+    return md
+
+
 class FmuUnit:
     """A co-simulation FMU (FMI 2.0) driven through FMPy."""
 
     def __init__(self, path, name: str | None = None, start_values: dict | None = None,
                  inputs=None, outputs=None):
-        from fmpy import read_model_description
         self.path = Path(path)
         if not self.path.exists():
             raise ModelError(f"no FMU file {str(self.path)!r}")
-        md = read_model_description(str(self.path))
+        md = read_description(self.path)
         if md.fmiVersion != "2.0" or md.coSimulation is None:
             raise ModelError(f"{self.path.name}: FMI {md.fmiVersion} "
                              f"{'co-simulation' if md.coSimulation else 'model exchange only'}; "
