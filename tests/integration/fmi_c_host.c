@@ -2,12 +2,14 @@
  * test_fmi_hosts.py to load, step and free an exported FMU the way a C
  * importer does.
  *
- *   fmi_c_host UNZIPDIR MODEL_IDENTIFIER GUID H N_STEPS "vr=value,..." "vr,vr,..."
+ *   fmi_c_host UNZIPDIR MODEL_IDENTIFIER GUID H N_STEPS "vr=value,..." "vr,vr,..." [RUNS]
  *
  * Sets the inputs (held constant), steps N_STEPS times with step H and prints,
- * for t = 0 and after every step, one line "t v1 v2 ..." of the outputs (%.17g).
- * Exit status 0 only if every call returned fmi2OK and the instance was freed;
- * otherwise a message on stderr and status 1 (library) or 2 (call). */
+ * for t = 0 and after every step, one line "t v1 v2 ..." of the outputs (%.17g);
+ * RUNS times (default 1), each with a new instance freed at its end, in one
+ * process. Exit status 0 only if every call returned fmi2OK, every instance was
+ * freed and the library closed; otherwise a message on stderr and status 1
+ * (library) or 2 (call). */
 #include <dlfcn.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -30,13 +32,13 @@ static void logger(fmi2ComponentEnvironment env, fmi2String name, fmi2Status sta
 
 int main(int argc, char **argv)
 {
-    if (argc != 8) {
-        fprintf(stderr, "usage: %s DIR ID GUID H N 'vr=v,...' 'vr,...'\n", argv[0]);
+    if (argc != 8 && argc != 9) {
+        fprintf(stderr, "usage: %s DIR ID GUID H N 'vr=v,...' 'vr,...' [RUNS]\n", argv[0]);
         return 1;
     }
     const char *dir = argv[1], *id = argv[2], *guid = argv[3];
     double H = atof(argv[4]);
-    int n = atoi(argv[5]);
+    int n = atoi(argv[5]), runs = argc == 9 ? atoi(argv[8]) : 1;
     char path[4096], uri[4096];
     snprintf(path, sizeof path, "%s/binaries/linux64/%s.so", dir, id);
     snprintf(uri, sizeof uri, "file://%s/resources", dir);
@@ -68,25 +70,27 @@ int main(int argc, char **argv)
         out_vr[n_out++] = (fmi2ValueReference)atoi(tok);
 
     fmi2CallbackFunctions cb = {logger, calloc, free, NULL, NULL};
-    fmi2Component c = fmi2Instantiate("host", fmi2CoSimulation, guid, uri, &cb, fmi2False, fmi2False);
-    if (!c) { fprintf(stderr, "fmi2Instantiate failed\n"); return 2; }
-    CHECK(fmi2SetupExperiment(c, fmi2False, 0.0, 0.0, fmi2True, n * H))
-    CHECK(fmi2EnterInitializationMode(c))
-    if (n_in) CHECK(fmi2SetReal(c, in_vr, n_in, in_v))
-    CHECK(fmi2ExitInitializationMode(c))
-    for (int k = 0; k <= n; k++) {
-        if (k > 0) {
-            if (n_in) CHECK(fmi2SetReal(c, in_vr, n_in, in_v))
-            CHECK(fmi2DoStep(c, (k - 1) * H, H, fmi2True))
+    for (int r = 0; r < runs; r++) {
+        fmi2Component c = fmi2Instantiate("host", fmi2CoSimulation, guid, uri, &cb, fmi2False, fmi2False);
+        if (!c) { fprintf(stderr, "fmi2Instantiate failed\n"); return 2; }
+        CHECK(fmi2SetupExperiment(c, fmi2False, 0.0, 0.0, fmi2True, n * H))
+        CHECK(fmi2EnterInitializationMode(c))
+        if (n_in) CHECK(fmi2SetReal(c, in_vr, n_in, in_v))
+        CHECK(fmi2ExitInitializationMode(c))
+        for (int k = 0; k <= n; k++) {
+            if (k > 0) {
+                if (n_in) CHECK(fmi2SetReal(c, in_vr, n_in, in_v))
+                CHECK(fmi2DoStep(c, (k - 1) * H, H, fmi2True))
+            }
+            CHECK(fmi2GetReal(c, out_vr, n_out, out_v))
+            printf("%.17g", k * H);
+            for (size_t j = 0; j < n_out; j++) printf(" %.17g", out_v[j]);
+            printf("\n");
         }
-        CHECK(fmi2GetReal(c, out_vr, n_out, out_v))
-        printf("%.17g", k * H);
-        for (size_t j = 0; j < n_out; j++) printf(" %.17g", out_v[j]);
-        printf("\n");
+        fflush(stdout);
+        CHECK(fmi2Terminate(c))
+        fmi2FreeInstance(c);
     }
-    fflush(stdout);
-    CHECK(fmi2Terminate(c))
-    fmi2FreeInstance(c);
     if (dlclose(lib) != 0) { fprintf(stderr, "dlclose: %s\n", dlerror()); return 1; }
     fprintf(stderr, "freed\n");
     return 0;

@@ -164,8 +164,18 @@ typedef struct {
 
 static void log_msg(Instance *c, fmi2Status st, const char *cat, const char *msg)
 {
-    if (c->cb.logger && (c->logging || st >= fmi2Warning))
-        c->cb.logger(c->cb.componentEnvironment, c->name, st, cat, "%s", msg);
+    if (!c->cb.logger || !(c->logging || st >= fmi2Warning) || !msg) return;
+    /* the message is the logger's format string: '%' doubled, no arguments */
+    size_t n = strlen(msg), k = 0;
+    char *fmt = malloc(2 * n + 1);
+    if (!fmt) return;
+    for (size_t i = 0; i < n; i++) {
+        if (msg[i] == '%') fmt[k++] = '%';
+        fmt[k++] = msg[i];
+    }
+    fmt[k] = 0;
+    c->cb.logger(c->cb.componentEnvironment, c->name, st, cat ? cat : "", fmt);
+    free(fmt);
 }
 
 /* Forward the slave's queued log messages; with the GIL held. */

@@ -40,8 +40,9 @@ def _one_line(text) -> str:
 
 
 def read_description(path):
-    """The model description of the FMU at ``path``, checked as FMPy checks it
-    (the schema, then :func:`fmpy.validation.validate_model_description`).
+    """The model description of the FMU at ``path``, checked as
+    :func:`fmpy.validation.validate_fmu` checks it (the schema, variable names,
+    model structure, start values, units).
 
     Raises :class:`~evcosim.errors.ModelError` with a one-line reason for a file
     that is not a zip archive, an archive without ``modelDescription.xml`` (an
@@ -50,7 +51,6 @@ def read_description(path):
     import zipfile
     from fmpy import read_model_description
     from fmpy.model_description import ValidationError
-    from fmpy.validation import validate_model_description
     if not zipfile.is_zipfile(path):
         raise ModelError("not an FMU: the file is not a zip archive")
     with zipfile.ZipFile(path) as z:
@@ -58,9 +58,10 @@ def read_description(path):
     if "modelDescription.xml" not in names:
         raise ModelError("not an FMU: " + ("the zip archive is empty" if not names else
                                             "the archive has no modelDescription.xml"))
+    problems = []
     try:
-        md = read_model_description(str(path), validate=True)
-        problems = validate_model_description(md)
+        md = read_model_description(str(path), validate=True, validate_variable_names=True,
+                                    validate_model_structure=True)
     except ValidationError as exc:
         problems = list(exc.problems) or [str(exc)]
     except Exception as exc:       # lxml's syntax errors, missing attributes: not a description
