@@ -303,3 +303,18 @@ def test_fmu_export_refuses_a_folder_or_an_unwritable_place(tmp_path, capsys):
         err = capsys.readouterr().err.strip()
         assert len(err.splitlines()) == 1 and f"--out: '{out}' {problem}" in err, err
     assert not list((tmp_path / "folder.fmu").iterdir())
+
+
+def test_export_without_a_c_compiler_keeps_pythonfmus_library_and_says_so(tmp_path, monkeypatch, capsys):
+    from evcosim.fmi.export import wrapper_library
+    monkeypatch.setenv("EVCOSIM_CACHE_DIR", str(tmp_path / "cache"))     # nothing compiled yet
+    monkeypatch.setenv("CC", str(tmp_path / "no-such-compiler"))
+    lib, why = wrapper_library()
+    assert lib is None and "no-such-compiler" in why
+    out = tmp_path / "car.fmu"
+    assert main(["fmu-export", "car", "--out", str(out)]) == 0
+    assert "loads only inside a Python process" in capsys.readouterr().out
+    import pythonfmu
+    prebuilt = Path(pythonfmu.__file__).parent / "resources" / "binaries" / "linux64" / "libpythonfmu-export.so"
+    with zipfile.ZipFile(out) as z:
+        assert z.read("binaries/linux64/EvcosimCar.so") == prebuilt.read_bytes()

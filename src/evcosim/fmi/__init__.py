@@ -1,8 +1,10 @@
 """FMI 2.0 for co-simulation: export evcosim subsystems as FMUs, import FMUs as units.
 
 * :func:`evcosim.fmi.export.build_fmu`: the powertrain, the longitudinal car (or
-  the driver) of a scenario as a PythonFMU co-simulation FMU with state get/set;
-  the FMU needs a Python with evcosim installed at run time.
+  the driver) of a scenario as a co-simulation FMU with state get/set (model
+  description and Python slave by PythonFMU); the FMU carries the evcosim source
+  and loads in C and Python hosts that provide a Python with numpy, scipy, numba,
+  scikit-sundae and pyyaml (:data:`evcosim.fmi.export.HOST_REQUIREMENTS`).
 * :class:`evcosim.fmi.unit.FmuUnit`: any FMI 2.0 co-simulation FMU, through FMPy,
   as a unit of the weak-coupling protocol (:mod:`evcosim.coupling.weak.unit`).
 * :mod:`evcosim.fmi.cosim`: co-simulation of FMUs and native units under the

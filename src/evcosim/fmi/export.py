@@ -107,9 +107,9 @@ class {cls}(_slave.EvcosimSlaveMixin, pythonfmu.Fmi2Slave):
 '''
 
 #: what a host must provide to run an exported FMU (see the documentation)
-HOST_REQUIREMENTS = ("a shared libpython {python} (loaded from the host process, $EVCOSIM_LIBPYTHON or the "
-                     "path recorded at export) with numpy, scipy, numba, scikit-sundae, pyyaml and pythonfmu's "
-                     "dependencies installed; evcosim itself is carried in the FMU")
+HOST_REQUIREMENTS = ("Python {python} as a shared library (the host's own, $EVCOSIM_LIBPYTHON or the one "
+                     "recorded at export) with numpy, scipy, numba, scikit-sundae and pyyaml installed; "
+                     "evcosim and pythonfmu are carried in the FMU")
 #: the FMU's Linux library is compiled from this source at export (and cached)
 WRAPPER_SOURCE = Path(__file__).with_name("fmi2_python.c")
 
@@ -189,8 +189,11 @@ def wrapper_library() -> tuple[Path | None, str]:
         return None, "no C compiler (cc, gcc or $CC)"
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = out.with_name(f".{out.name}.{os.getpid()}")
-    run = subprocess.run([cc, "-shared", "-fPIC", "-O2", "-fvisibility=hidden", "-o", str(tmp),
-                          str(WRAPPER_SOURCE), "-ldl"], capture_output=True, text=True)
+    try:
+        run = subprocess.run([cc, "-shared", "-fPIC", "-O2", "-fvisibility=hidden", "-o", str(tmp),
+                              str(WRAPPER_SOURCE), "-ldl"], capture_output=True, text=True)
+    except OSError as exc:
+        return None, f"C compiler {cc} not usable ({exc.strerror or exc})"
     if run.returncode != 0:
         tmp.unlink(missing_ok=True)
         return None, f"{cc} failed: {' '.join(run.stderr.split())[:300]}"

@@ -8,9 +8,9 @@ An exported FMU (:func:`evcosim.fmi.export.build_fmu`) carries, in its
 the subsystem's parameters and initial state. At instantiation the slave rebuilds
 the subsystem from that scenario with the installed evcosim and refuses to run if
 the fingerprint differs (another evcosim version would silently change the
-model otherwise). The FMU therefore needs, at run time, a Python with numpy,
-numba, scikit-sundae and evcosim installed (PythonFMU's binary embeds that
-interpreter, or uses the running one when the importer is itself Python).
+model otherwise). The evcosim it runs is the host's own if that is the exported
+source, otherwise the copy the FMU carries (see :mod:`evcosim.fmi.export`); the
+FMU's library (``fmi2_python.c``) uses the host process's Python or loads one.
 
 Variables
 ---------
