@@ -227,7 +227,9 @@ static PyObject *vr_list(const fmi2ValueReference vr[], size_t n)
     return l;
 }
 
-#define ENTER(c) Instance *c = (Instance *)comp; if (!c || !c->slave) return fmi2Error; \
+/* (a Python host that is shutting down may free its FMUs after finalising) */
+#define ENTER(c) Instance *c = (Instance *)comp; \
+    if (!c || !c->slave || !py.IsInitialized()) return fmi2Error; \
     int gil_ = py.GILEnsure(); fmi2Status st_ = fmi2OK;
 #define LEAVE py.GILRelease(gil_); return st_;
 
@@ -257,7 +259,7 @@ static char *uri_path(const char *uri)
 
 static void release(Instance *c)
 {
-    if (py_ready && (c->slave || c->host || c->strings)) {
+    if (py_ready && py.IsInitialized() && (c->slave || c->host || c->strings)) {
         int g = py.GILEnsure();
         if (c->strings) py.DecRef(c->strings);
         if (c->slave) py.DecRef(c->slave);
