@@ -116,15 +116,14 @@ def cmd_show(args) -> int:
 
 
 def cmd_params(args) -> int:
-    from .scenarios.build import DRIVERS, VEHICLE_MODELS, COMMON
-    schemas = list(COMMON.values()) + [v[0] for v in VEHICLE_MODELS.values()] + [d[0] for d in DRIVERS.values()]
-    for s in schemas:
+    from .scenarios.build import all_schemas
+    for s in all_schemas():
         if args.section and s.section != args.section:
             continue
         print(f"[{s.section}]  {s.doc}")
         for p in s.params:
             d = p.default if not isinstance(p.default, list) or len(p.default) < 8 else "[...]"
-            print(f"  {p.key:<26} = {d!r:<14} {p.unit:<8} {p.doc}")
+            print(f"  {p.key:<26} = {d!r:<14} {p.unit:<8} {p.doc}  [{p.allowed()}]")
     return 0
 
 

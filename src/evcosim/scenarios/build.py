@@ -90,6 +90,11 @@ DRIVERS = {
 COMMON = {s.section: s for s in (SCENARIO, SOLVER, COUPLING, OUTPUT, *powertrain.SCHEMAS)}
 
 
+def all_schemas() -> list:
+    """Every section's schema, common ones first (``evcosim params``, the manual's reference)."""
+    return list(COMMON.values()) + [v[0] for v in VEHICLE_MODELS.values()] + [d[0] for d in DRIVERS.values()]
+
+
 def schemas_for(vehicle_model: str, driver: str) -> dict:
     """Section name -> schema for one choice of vehicle model and driver."""
     out = dict(COMMON)
