@@ -26,6 +26,7 @@ extensions = [
     "sphinx.ext.mathjax",
     "sphinx.ext.viewcode",
     "evcosim_reference",
+    "evcosim_docstrings",
 ]
 
 source_suffix = {".md": "markdown", ".rst": "restructuredtext"}
@@ -36,7 +37,6 @@ myst_enable_extensions = ["dollarmath", "amsmath", "colon_fence", "deflist"]
 myst_heading_anchors = 3
 
 autodoc_member_order = "bysource"
-autodoc_typehints = "description"
 autodoc_default_options = {"members": True, "show-inheritance": False}
 autodoc_mock_imports = []
 napoleon_numpy_docstring = True

@@ -1,17 +1,27 @@
-"""Li-ion battery pack: Randles equivalent circuit, scaled from cell data.
+r"""Li-ion battery pack: Randles equivalent circuit, scaled from cell data.
 
-    U      = Uoc(SOC) - R0 I - U0          terminal voltage [V], I > 0 discharges
-    dU0/dt = (I - U0 / R1) / C             RC branch (charge transfer + diffusion,
-                                           double-layer capacitance C)
-    dSOC/dt = -I / (3600 Q0)               Coulomb counting, Q0 in Ah
+.. math::
 
-Pack of Ns cells in series by Np in parallel:
-R_pack = Ns R_cell / Np, C_pack = Np C_cell / Ns, Q_pack = Np Q_cell,
-Uoc_pack = Ns Uoc_cell(SOC) (linear interpolation in the OCV table).
+    U &= U_{oc}(\mathrm{SOC}) - R_0 I - U_0
+        \qquad \text{terminal voltage [V], } I > 0 \text{ discharges} \\
+    \frac{dU_0}{dt} &= \frac{I - U_0 / R_1}{C}
+        \qquad \text{RC branch (charge transfer + diffusion, double-layer capacitance } C) \\
+    \frac{d\,\mathrm{SOC}}{dt} &= -\frac{I}{3600\, Q_0}
+        \qquad \text{Coulomb counting, } Q_0 \text{ in Ah}
 
-Power: Uoc I = U I + R0 I^2 + U0^2 / R1 + d/dt(C U0^2 / 2): chemical power out
-equals terminal power, ohmic and RC losses, and the change of the capacitor's
-energy, which the energy audit books.
+Pack of :math:`N_s` cells in series by :math:`N_p` in parallel:
+:math:`R_{pack} = N_s R_{cell} / N_p`, :math:`C_{pack} = N_p C_{cell} / N_s`,
+:math:`Q_{pack} = N_p Q_{cell}`, :math:`U_{oc,pack} = N_s U_{oc,cell}(\mathrm{SOC})`
+(linear interpolation in the OCV table).
+
+Power:
+
+.. math::
+
+    U_{oc} I = U I + R_0 I^2 + \frac{U_0^2}{R_1} + \frac{d}{dt}\left(\frac{C U_0^2}{2}\right)
+
+chemical power out equals terminal power, ohmic and RC losses, and the change of
+the capacitor's energy, which the energy audit books.
 
 Defaults: high-power 31 Ah Li-ion pouch cell at 40 degC (R0 9 mOhm, R1 1.5 mOhm,
 C 36 kF), OCV curve of this cell type after Huria et al., "High fidelity

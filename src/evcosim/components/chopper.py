@@ -1,26 +1,34 @@
-"""DC/DC chopper converter between the battery and the motor's two circuits.
+r"""DC/DC chopper converter between the battery and the motor's two circuits.
 
-    Ua = alpha U,  Uf = beta U                         (duty cycles alpha, beta)
-    U I = Ua Ia + Uf If + P_loss                       (converter power balance)
-    U = Uoc - U0 - R0 I                                (battery, see battery.py)
+.. math::
 
-Each channel k (armature, field) is commanded as an affine function of the bus
-voltage, ``V_k = c_k + d_k U``: a pure duty command is (c, d) = (0, alpha), a
-voltage command (from a current controller) is (c, d) = (V*, 0), the source's
-field law (Rf If, delta) mixes both. Substituting I = D + W / U with
-D = sum_k d_k I_k and W = sum_k c_k I_k + P_loss into the battery law gives the
-quadratic of the reference study, generalised:
+    U_a &= \alpha U, \quad U_f = \beta U \qquad \text{(duty cycles } \alpha, \beta) \\
+    U I &= U_a I_a + U_f I_f + P_{loss} \qquad \text{(converter power balance)} \\
+    U &= U_{oc} - U_0 - R_0 I \qquad \text{(battery, see battery.py)}
 
-    U^2 - E U + R0 W = 0,   E = Uoc - U0 - R0 D,   U = (E + sqrt(E^2 - 4 R0 W)) / 2
+Each channel :math:`k` (armature, field) is commanded as an affine function of the
+bus voltage, :math:`V_k = c_k + d_k U`: a pure duty command is
+:math:`(c, d) = (0, \alpha)`, a voltage command (from a current controller) is
+:math:`(c, d) = (V^*, 0)`, the source's field law (:math:`R_f I_f`, :math:`\delta`)
+mixes both. Substituting :math:`I = D + W / U` with :math:`D = \sum_k d_k I_k` and
+:math:`W = \sum_k c_k I_k + P_{loss}` into the battery law gives the quadratic of the
+reference study, generalised:
 
-(the larger root is the physical operating point). If a channel's duty c/U + d
-leaves its range [lo, hi] it saturates there and the balance is solved again with
-that channel as a pure duty command (at most once per channel). A negative
-discriminant means the pack cannot deliver the power asked for; the solve then
-reports ``disc < 0`` and the powertrain stops the run with that time and power.
+.. math::
+
+    U^2 - E U + R_0 W = 0, \qquad E = U_{oc} - U_0 - R_0 D, \qquad
+    U = \frac{E + \sqrt{E^2 - 4 R_0 W}}{2}
+
+(the larger root is the physical operating point). If a channel's duty
+:math:`c/U + d` leaves its range [lo, hi] it saturates there and the balance is
+solved again with that channel as a pure duty command (at most once per channel).
+A negative discriminant means the pack cannot deliver the power asked for; the
+solve then reports ``disc < 0`` and the powertrain stops the run with that time and
+power.
 
 Converter loss (the reference study's loss function was not published): conduction
-losses P_loss = Vsw |Ia| + Rsw Ia^2, both configurable, zero for an ideal converter.
+losses :math:`P_{loss} = V_{sw} |I_a| + R_{sw} I_a^2`, both configurable, zero for an
+ideal converter.
 """
 
 from __future__ import annotations

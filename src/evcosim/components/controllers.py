@@ -1,36 +1,55 @@
-"""Motor controllers: field-weakening laws and pedal (armature duty) laws.
+r"""Motor controllers: field-weakening laws and pedal (armature duty) laws.
 
 Both return a chopper channel command (c [V], d [-], lo, hi): the channel voltage
-is c + d U, its duty (c / U + d) limited to [lo, hi] (see chopper.py).
+is :math:`c + d U`, its duty :math:`c / U + d` limited to [lo, hi] (see chopper.py).
 
 Field-weakening control (FWC)
 -----------------------------
-* ``source`` -- the reference study's law, as published. With nm the motor speed
-  in rpm and Ub the battery voltage, beta = Rf If / Ub + delta with
-  delta = 0 for nm <= 2800, -0.01 for 2800 < nm <= 4000, 0 for 4000 < nm <= 4300,
-  -0.005 above, and delta = 0 whenever If <= 0.1 A (a negative field current would
-  brake the car). ``Rf If / Ub`` holds If (dIf/dt = 0); delta weakens the field.
-  The law is discontinuous in speed; the study saw If oscillate with several
-  integrators. Kept for reproduction.
-* ``smooth`` (default) -- If_ref = If0 min(1, n_base / |nm|), tracked by
-  beta = (Rf If_ref + Lf (If_ref - If) / tau_f) / Ub, clipped to [0, 1].
+* ``source`` -- the reference study's law, as published. With :math:`n_m` the motor
+  speed in rpm and :math:`U_b` the battery voltage,
+
+  .. math::
+
+      \beta = \frac{R_f I_f}{U_b} + \delta, \qquad
+      \delta = \begin{cases}
+          0 & n_m \le 2800 \\
+          -0.01 & 2800 < n_m \le 4000 \\
+          0 & 4000 < n_m \le 4300 \\
+          -0.005 & n_m > 4300
+      \end{cases}
+
+  and :math:`\delta = 0` whenever :math:`I_f \le 0.1` A (a negative field current
+  would brake the car). :math:`R_f I_f / U_b` holds :math:`I_f`
+  (:math:`dI_f/dt = 0`); :math:`\delta` weakens the field. The law is discontinuous
+  in speed; the study saw :math:`I_f` oscillate with several integrators. Kept for
+  reproduction.
+* ``smooth`` (default) -- :math:`I_{f,ref} = I_{f0} \min(1, n_{base} / |n_m|)`,
+  tracked by :math:`\beta = (R_f I_{f,ref} + L_f (I_{f,ref} - I_f) / \tau_f) / U_b`,
+  clipped to [0, 1].
 
 Pedal laws (armature duty alpha)
 --------------------------------
-* ``source`` -- alpha = gas - brake in [-1, 1], as in the reference study. With the
-  car moving and alpha < 0 the armature voltage reverses ("plugging"): the battery
-  discharges while braking. No friction brakes.
-* ``regen`` (default) -- a two-quadrant chopper, alpha in [0, 1]. Gas g sets the
-  armature voltage between the back-emf (no current, coasting) and the full bus
-  voltage: Ua = (1 - g) Ui + g U. Brake b (which wins over gas) asks for the wheel
-  torque b T_brake_max; the rear axle takes its share (1 - front_share) by
-  friction, and the front share T_f is served regeneration first (series
-  blending): a current controller alpha = clip((Ui + Ra Ia_ref) / U, 0, 1) with
-  Ia_ref = -min(T_f eta / (ig Lm If), Ia_regen_max, Ui / (2 Ra)) w(v): at most the
-  current of the maximum recovered power Ui Ia - Ra Ia^2 (beyond it the copper loss
-  eats the gain and the pack would discharge while braking), w fading regeneration
-  out smoothly between the cut-off speed v_cut and 2 v_cut (below v_cut friction
-  only); front friction supplies what regeneration does not.
+* ``source`` -- :math:`\alpha = \mathrm{gas} - \mathrm{brake} \in [-1, 1]`, as in the
+  reference study. With the car moving and :math:`\alpha < 0` the armature voltage
+  reverses ("plugging"): the battery discharges while braking. No friction brakes.
+* ``regen`` (default) -- a two-quadrant chopper, :math:`\alpha \in [0, 1]`. Gas
+  :math:`g` sets the armature voltage between the back-emf (no current, coasting)
+  and the full bus voltage: :math:`U_a = (1 - g) U_i + g U`. Brake :math:`b` (which
+  wins over gas) asks for the wheel torque :math:`b T_{brake,max}`; the rear axle
+  takes its share (1 - front_share) by friction, and the front share :math:`T_f` is
+  served regeneration first (series blending): a current controller
+
+  .. math::
+
+      \alpha = \mathrm{clip}\left(\frac{U_i + R_a I_{a,ref}}{U}, 0, 1\right), \qquad
+      I_{a,ref} = -\min\left(\frac{T_f \eta}{i_g L_m I_f}, I_{a,regen,max},
+      \frac{U_i}{2 R_a}\right) w(v)
+
+  at most the current of the maximum recovered power :math:`U_i I_a - R_a I_a^2`
+  (beyond it the copper loss eats the gain and the pack would discharge while
+  braking), :math:`w` fading regeneration out smoothly between the cut-off speed
+  :math:`v_{cut}` and :math:`2 v_{cut}` (below :math:`v_{cut}` friction only); front
+  friction supplies what regeneration does not.
 """
 
 from __future__ import annotations

@@ -1,18 +1,22 @@
-"""Separately excited DC motor.
+r"""Separately excited DC motor.
 
 Armature and field circuits are independent, each fed by its own chopper channel:
 
-    La dIa/dt = Ua - Ra Ia - Ui          (armature)
-    Lf dIf/dt = Uf - Rf If               (field)
-    Tm = Lm If Ia                        (electromagnetic torque)          [N m]
-    Ui = Lm If wm                        (back-emf)                        [V]
+.. math::
 
-with Lm the mutual inductance (torque / emf constant per field ampere). The shaft
-equation Jm dwm/dt = Tm - Tload belongs to whatever carries the rotor inertia (the
-bench load, or the driveline of the vehicle model), not to the motor.
+    L_a \frac{dI_a}{dt} &= U_a - R_a I_a - U_i \qquad \text{(armature)} \\
+    L_f \frac{dI_f}{dt} &= U_f - R_f I_f \qquad \text{(field)} \\
+    T_m &= L_m I_f I_a \qquad \text{(electromagnetic torque) [N m]} \\
+    U_i &= L_m I_f \omega_m \qquad \text{(back-emf) [V]}
 
-Power: Ua Ia = Ra Ia^2 + d/dt(La Ia^2 / 2) + Tm wm and Uf If = Rf If^2 +
-d/dt(Lf If^2 / 2): copper losses and magnetic energy, booked by the energy audit.
+with :math:`L_m` the mutual inductance (torque / emf constant per field ampere). The
+shaft equation :math:`J_m \, d\omega_m/dt = T_m - T_{load}` belongs to whatever
+carries the rotor inertia (the bench load, or the driveline of the vehicle model),
+not to the motor.
+
+Power: :math:`U_a I_a = R_a I_a^2 + \frac{d}{dt}(L_a I_a^2 / 2) + T_m \omega_m` and
+:math:`U_f I_f = R_f I_f^2 + \frac{d}{dt}(L_f I_f^2 / 2)`: copper losses and magnetic
+energy, booked by the energy audit.
 
 Defaults: the reference EV study (separately excited DC machine, 320 V armature,
 220 V field); Jm is not given there and defaults to 0.05 kg m^2.

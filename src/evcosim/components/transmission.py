@@ -1,12 +1,17 @@
-"""Single-speed reduction gear and open differential on the driven axle.
+r"""Single-speed reduction gear and open differential on the driven axle.
 
-    wm = ig (w_left + w_right) / 2             motor speed from the driven wheels
-    T_axle = Tm ig eta      if Tm wm >= 0      (motoring: power flows to the wheels)
-    T_axle = Tm ig / eta    otherwise          (regenerating: power flows back)
+.. math::
 
-The open differential splits T_axle equally, T_axle / 2 per driven wheel (the
-reference study's code gave each wheel the whole axle torque). The gear loss
-Tm wm - T_axle (w_left + w_right) / 2 >= 0 is booked by the energy audit.
+    \omega_m &= i_g \frac{\omega_{left} + \omega_{right}}{2}
+        \qquad \text{motor speed from the driven wheels} \\
+    T_{axle} &= T_m i_g \eta \quad \text{if } T_m \omega_m \ge 0
+        \qquad \text{(motoring: power flows to the wheels)} \\
+    T_{axle} &= T_m i_g / \eta \quad \text{otherwise} \qquad \text{(regenerating: power flows back)}
+
+The open differential splits :math:`T_{axle}` equally, :math:`T_{axle} / 2` per
+driven wheel (the reference study's code gave each wheel the whole axle torque). The
+gear loss :math:`T_m \omega_m - T_{axle} (\omega_{left} + \omega_{right}) / 2 \ge 0`
+is booked by the energy audit.
 """
 
 from __future__ import annotations

@@ -1,37 +1,53 @@
-"""Compiled equations of motion: tree dynamics by composite accumulation, reduction by R_z.
+r"""Compiled equations of motion: tree dynamics by composite accumulation, reduction by R_z.
 
-Each body's Newton-Euler equations about the global origin read M̄_k Ż_k = Q̄_k with
+Each body's Newton-Euler equations about the global origin read
+:math:`\bar M_k \dot Z_k = \bar Q_k` with
 
-    M̄_k = [ m I,  -m g̃ ;  m g̃,  J_G - m g̃ g̃ ]
-    Q̄_k = [ f + m (ġ x ω) ;  n_O - ω x J_G ω + m g x (ġ x ω) ]
+.. math::
 
-(g the global centre of mass, ~ the skew matrix, n_O = n_G + g x f the moment of the
-applied forces about the origin). The principle of virtual power over the tree gives
-M_z z̈ = Q_z with M_z = R_dᵀ Tᵀ M̄ T R_d and Q_z = R_dᵀ Tᵀ (Q̄ - M̄ T D). T (the path
-matrix) is never formed: a backward sweep accumulates composite inertias and forces
+    \bar M_k = \begin{bmatrix} m I & -m \tilde g \\ m \tilde g & J_G - m \tilde g \tilde g \end{bmatrix},
+    \qquad
+    \bar Q_k = \begin{bmatrix} f + m (\dot g \times \omega) \\
+    n_O - \omega \times J_G \omega + m g \times (\dot g \times \omega) \end{bmatrix}
 
-    M^Σ_k = M̄_k + Σ_children M^Σ_c,    P^Σ_k = (Q̄_k - M̄_k E_k) + Σ_children P^Σ_c,
+(:math:`g` the global centre of mass, :math:`\tilde{\ }` the skew matrix,
+:math:`n_O = n_G + g \times f` the moment of the applied forces about the origin).
+The principle of virtual power over the tree gives :math:`M_z \ddot z = Q_z` with
+:math:`M_z = R_d^T T^T \bar M T R_d` and :math:`Q_z = R_d^T T^T (\bar Q - \bar M T D)`.
+:math:`T` (the path matrix) is never formed: a backward sweep accumulates composite
+inertias and forces
 
-(E_k = (T D)_k from :func:`~evcosim.multibody.kinematics.forward_bias`) and then
-M_z(k, l) = B_kᵀ M^Σ_l B_l for k an ancestor of l (zero off the common path) and
-Q_z(k) = B_kᵀ P^Σ_k: the composite rigid-body algorithm in an origin-fixed frame.
-Joint springs and applied joint forces add directly to Q_z of their coordinate.
+.. math::
 
-The loops enter through the second velocity transformation ż = R_z ż_i + s_v,
-z̈ = R_z z̈_i + S_c, which reduces the tree equations to the independent accelerations
+    M^\Sigma_k = \bar M_k + \sum_{c \in \mathrm{children}(k)} M^\Sigma_c, \qquad
+    P^\Sigma_k = (\bar Q_k - \bar M_k E_k) + \sum_{c \in \mathrm{children}(k)} P^\Sigma_c
 
-    (R_zᵀ M_z R_z) z̈_i = R_zᵀ (Q_z - M_z S_c),
+(:math:`E_k = (T D)_k` from :func:`~evcosim.multibody.kinematics.forward_bias`) and
+then :math:`M_z(k, l) = B_k^T M^\Sigma_l B_l` for :math:`k` an ancestor of :math:`l`
+(zero off the common path) and :math:`Q_z(k) = B_k^T P^\Sigma_k`: the composite
+rigid-body algorithm in an origin-fixed frame. Joint springs and applied joint
+forces add directly to :math:`Q_z` of their coordinate.
 
-symmetric positive definite and solved by Cholesky. The products with R_z skip its
-zeros (R_z of a car is mostly zeros: each corner's dependent coordinates depend on
-that corner's independent ones only).
+The loops enter through the second velocity transformation
+:math:`\dot z = R_z \dot z_i + s_v`, :math:`\ddot z = R_z \ddot z_i + S_c`, which
+reduces the tree equations to the independent accelerations
+
+.. math::
+
+    (R_z^T M_z R_z)\, \ddot z_i = R_z^T (Q_z - M_z S_c),
+
+symmetric positive definite and solved by Cholesky. The products with :math:`R_z`
+skip its zeros (:math:`R_z` of a car is mostly zeros: each corner's dependent
+coordinates depend on that corner's independent ones only).
 
 One evaluation (:func:`rhs_kernel`): forward sweep of positions, constraint Jacobian
-and LU of Φ_zd, R_z and ż, forward sweeps of twists and velocity terms, S_c, body
-forces, backward accumulation, M_z and Q_z, reduction and Cholesky. ẏ = [ż; z̈_i].
-Optional Baumgarte-type position stabilisation adds -α Φ_zd⁻¹ Φ to ż_d (first
-order: Φ̇ = -α Φ along the integrated positions; the velocities that enter the
-dynamics stay those of the exact velocity transformation).
+and LU of :math:`\Phi_{z_d}`, :math:`R_z` and :math:`\dot z`, forward sweeps of
+twists and velocity terms, :math:`S_c`, body forces, backward accumulation,
+:math:`M_z` and :math:`Q_z`, reduction and Cholesky.
+:math:`\dot y = [\dot z; \ddot z_i]`. Optional Baumgarte-type position stabilisation
+adds :math:`-\alpha \Phi_{z_d}^{-1} \Phi` to :math:`\dot z_d` (first order:
+:math:`\dot \Phi = -\alpha \Phi` along the integrated positions; the velocities that
+enter the dynamics stay those of the exact velocity transformation).
 """
 
 from __future__ import annotations

@@ -1,20 +1,28 @@
-"""Powertrain bench: the motor shaft against a lumped road-load torque.
+r"""Powertrain bench: the motor shaft against a lumped road-load torque.
 
 The reference study integrated the electrics alone with the shaft angle and speed
 as extra states and a lumped load on the motor shaft,
 
-    Tload = (r / (ig eta)) (R_aero + R_roll + R_grade + F_inertia),   V = wm r / ig
+.. math::
 
-with F_inertia an equivalent inertia force (2000 kg x 1.4 m/s^2). Here the shaft
-is written on the axle side of the gear so that it takes the powertrain's axle
+    T_{load} = \frac{r}{i_g \eta} (R_{aero} + R_{roll} + R_{grade} + F_{inertia}),
+    \qquad V = \frac{\omega_m r}{i_g}
+
+with :math:`F_{inertia}` an equivalent inertia force (2000 kg x 1.4 m/s^2). Here the
+shaft is written on the axle side of the gear so that it takes the powertrain's axle
 torque unchanged (the same subsystem as in the car):
 
-    Jm ig^2 dw_axle/dt = T_axle - r F(V),   wm = ig w_axle,   dtheta_m/dt = wm
+.. math::
 
-Motoring, T_axle = Tm ig eta, this is Jm dwm/dt = Tm - Tload with the rotor inertia
-seen as Jm / eta (a 2 % difference from the study's shaft equation, the price of
+    J_m i_g^2 \frac{d\omega_{axle}}{dt} = T_{axle} - r F(V), \qquad
+    \omega_m = i_g \omega_{axle}, \qquad \frac{d\theta_m}{dt} = \omega_m
+
+Motoring, :math:`T_{axle} = T_m i_g \eta`, this is
+:math:`J_m \, d\omega_m/dt = T_m - T_{load}` with the rotor inertia seen as
+:math:`J_m / \eta` (a 2 % difference from the study's shaft equation, the price of
 exact energy bookkeeping across the gear). Resisting forces carry the regularised
-sign tanh(V / v_eps) so that the shaft does not turn backwards at standstill.
+sign :math:`\tanh(V / v_\varepsilon)` so that the shaft does not turn backwards at
+standstill.
 
 States [theta_m (rad), wm (rad/s), E_load, E_drive (J)]; input T_axle; outputs omega_axle,
 wm, V, Tload, E_kin, s (equivalent distance).

@@ -1,30 +1,44 @@
-"""Longitudinal car: one translational and one driven-axle rotational degree of freedom.
+r"""Longitudinal car: one translational and one driven-axle rotational degree of freedom.
 
-    m_t dV/dt   = Fx - F_aero - F_roll - F_grade - F_brake,rear
-    J_f dw/dt   = T_axle - T_brake,front sg(w) - Fx r
-    ds/dt       = V
+.. math::
 
-with m_t = m + 2 J_wheel / r^2 (the rear wheels roll without slip, their spin
-inertia reflected), J_f = 2 J_wheel + J_driveline (the driven wheels plus the motor
-rotor reflected through the gear, J_motor ig^2), and
+    m_t \frac{dV}{dt} &= F_x - F_{aero} - F_{roll} - F_{grade} - F_{brake,rear} \\
+    J_f \frac{d\omega}{dt} &= T_{axle} - T_{brake,front}\, \mathrm{sg}(\omega) - F_x r \\
+    \frac{ds}{dt} &= V
 
-    F_aero  = 0.5 rho Cx Af V |V|
-    F_roll  = (f0 + fv |V|^n) m g cos(theta) sg(V)
-    F_grade = m g sin(theta)
-    Fx      = mu Fz_f MF(kappa),   kappa = (w r - V) / sqrt(V^2 + v_lo^2)
-    MF(k)   = sin(C atan(B k - E (B k - atan(B k))))    (Pacejka Magic Formula, D = 1)
-    Fz_f    = m g cos(theta) l_r / L - m g sin(theta) h / L   (static front axle load)
+with :math:`m_t = m + 2 J_{wheel} / r^2` (the rear wheels roll without slip, their
+spin inertia reflected), :math:`J_f = 2 J_{wheel} + J_{driveline}` (the driven wheels
+plus the motor rotor reflected through the gear, :math:`J_{motor} i_g^2`), and
 
-sg(v) = tanh(v / v_eps) regularises the sign of the resisting forces at standstill
-so that a car at rest with no torque stays at rest; the slip denominator keeps
-kappa defined from standstill (v_lo), so a full-throttle launch on low mu spins the
-wheel instead of passing more force than the road can take. The front axle load is
-the static one (no load transfer from acceleration in this model).
+.. math::
 
-Power: T_axle w = d/dt(m_t V^2/2 + J_f w^2/2 + m g s sin(theta)) + F_aero V +
-F_roll V + Fx (w r - V) + T_bf sg(w) w + F_br V: every term is integrated as an
-energy state (J) for the energy audit. The 3D multibody car replaces this model
-with the same inputs and outputs.
+    F_{aero} &= \tfrac{1}{2} \rho C_x A_f V |V| \\
+    F_{roll} &= (f_0 + f_v |V|^n) m g \cos\theta \, \mathrm{sg}(V) \\
+    F_{grade} &= m g \sin\theta \\
+    F_x &= \mu F_{z,f} \, \mathrm{MF}(\kappa), \qquad
+        \kappa = \frac{\omega r - V}{\sqrt{V^2 + v_{lo}^2}} \\
+    \mathrm{MF}(k) &= \sin\left(C \arctan\left(B k - E (B k - \arctan(B k))\right)\right)
+        \qquad \text{(Pacejka Magic Formula, } D = 1) \\
+    F_{z,f} &= m g \cos\theta \, \frac{l_r}{L} - m g \sin\theta \, \frac{h}{L}
+        \qquad \text{(static front axle load)}
+
+:math:`\mathrm{sg}(v) = \tanh(v / v_\varepsilon)` regularises the sign of the
+resisting forces at standstill so that a car at rest with no torque stays at rest;
+the slip denominator keeps :math:`\kappa` defined from standstill (:math:`v_{lo}`),
+so a full-throttle launch on low :math:`\mu` spins the wheel instead of passing more
+force than the road can take. The front axle load is the static one (no load
+transfer from acceleration in this model).
+
+Power:
+
+.. math::
+
+    T_{axle} \omega = \frac{d}{dt}\left(\frac{m_t V^2}{2} + \frac{J_f \omega^2}{2}
+    + m g s \sin\theta\right) + F_{aero} V + F_{roll} V + F_x (\omega r - V)
+    + T_{bf}\, \mathrm{sg}(\omega)\, \omega + F_{br} V
+
+every term is integrated as an energy state (J) for the energy audit. The 3D
+multibody car replaces this model with the same inputs and outputs.
 
 Defaults: a documented mid-size front-wheel-drive car (1500 kg, Cx 0.30, Af
 2.2 m^2, f0 0.012); wheel radius 0.437264 m, the reference study's value.
