@@ -59,7 +59,7 @@ def parameters_page() -> str:
             out += [line + ".", ""]
         out += ["| key | default | unit | allowed | meaning |", "|---|---|---|---|---|"]
         for p in s.params:
-            out.append(f"| `{p.key}` | {_cell(_default(p))} | {_cell(p.unit)} | {_cell(p.allowed())} "
+            out.append(f"| `{p.key}` | {_cell(_default(p))} | {_cell(p.unit)} | {_cell(p.allowed() or 'any text')} "
                        f"| {_cell(p.doc)} |")
         out.append("")
     return "\n".join(out)

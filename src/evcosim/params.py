@@ -4,7 +4,7 @@ A component declares a :class:`Schema` (an ordered tuple of :class:`Param`); a
 scenario section is validated against it (unknown key, wrong type, out of range:
 :class:`evcosim.errors.ConfigError` naming the key, file and line) and resolved to a
 plain ``dict`` of SI values. Keys carry their unit as a suffix (``Ra_ohm``,
-``La_H``); the README's parameter tables are generated from these schemas.
+``La_H``); the manual's parameter reference is generated from these schemas.
 """
 
 from __future__ import annotations

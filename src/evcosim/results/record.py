@@ -4,7 +4,7 @@ figures, the energy audit and the solver's statistics.
 Columns are named ``subsystem.signal`` (``powertrain.Ia``, ``vehicle.speed_kmh``)
 with units in ``Result.units``; the vehicle's acceleration ``<vehicle>.a_x`` is
 added from the assembled right-hand side. Summary keys carry their unit as suffix
-and are listed in the README.
+and are listed in the manual (Results and figures).
 """
 
 from __future__ import annotations
