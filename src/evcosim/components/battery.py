@@ -1,15 +1,19 @@
 r"""Li-ion battery pack: Randles equivalent circuit, scaled from cell data.
 
 .. math::
+   :nowrap:
 
+    \begin{align*}
     U &= U_{oc}(\mathrm{SOC}) - R_0 I - U_0
-        \qquad \text{terminal voltage [V], } I > 0 \text{ discharges} \\
+        && \text{terminal voltage [V], } I > 0 \text{ discharges} \\
     \frac{dU_0}{dt} &= \frac{I - U_0 / R_1}{C}
-        \qquad \text{RC branch (charge transfer + diffusion, double-layer capacitance } C) \\
+        && \text{RC branch} \\
     \frac{d\,\mathrm{SOC}}{dt} &= -\frac{I}{3600\, Q_0}
-        \qquad \text{Coulomb counting, } Q_0 \text{ in Ah}
+        && \text{Coulomb counting, } Q_0 \text{ in Ah}
+    \end{align*}
 
-Pack of :math:`N_s` cells in series by :math:`N_p` in parallel:
+The RC branch stands for charge transfer and diffusion (:math:`R_1`) and the
+double-layer capacitance (:math:`C`). Pack of :math:`N_s` cells in series by :math:`N_p` in parallel:
 :math:`R_{pack} = N_s R_{cell} / N_p`, :math:`C_{pack} = N_p C_{cell} / N_s`,
 :math:`Q_{pack} = N_p Q_{cell}`, :math:`U_{oc,pack} = N_s U_{oc,cell}(\mathrm{SOC})`
 (linear interpolation in the OCV table).

@@ -1,10 +1,16 @@
 r"""DC/DC chopper converter between the battery and the motor's two circuits.
 
 .. math::
+   :nowrap:
 
-    U_a &= \alpha U, \quad U_f = \beta U \qquad \text{(duty cycles } \alpha, \beta) \\
-    U I &= U_a I_a + U_f I_f + P_{loss} \qquad \text{(converter power balance)} \\
-    U &= U_{oc} - U_0 - R_0 I \qquad \text{(battery, see battery.py)}
+    \begin{align*}
+    U_a &= \alpha U, \quad U_f = \beta U
+        && \text{(duty cycles } \alpha, \beta) \\
+    U I &= U_a I_a + U_f I_f + P_{loss}
+        && \text{(converter power balance)} \\
+    U &= U_{oc} - U_0 - R_0 I
+        && \text{(battery, see battery.py)}
+    \end{align*}
 
 Each channel :math:`k` (armature, field) is commanded as an affine function of the
 bus voltage, :math:`V_k = c_k + d_k U`: a pure duty command is

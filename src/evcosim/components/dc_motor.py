@@ -3,11 +3,18 @@ r"""Separately excited DC motor.
 Armature and field circuits are independent, each fed by its own chopper channel:
 
 .. math::
+   :nowrap:
 
-    L_a \frac{dI_a}{dt} &= U_a - R_a I_a - U_i \qquad \text{(armature)} \\
-    L_f \frac{dI_f}{dt} &= U_f - R_f I_f \qquad \text{(field)} \\
-    T_m &= L_m I_f I_a \qquad \text{(electromagnetic torque) [N m]} \\
-    U_i &= L_m I_f \omega_m \qquad \text{(back-emf) [V]}
+    \begin{align*}
+    L_a \frac{dI_a}{dt} &= U_a - R_a I_a - U_i
+        && \text{(armature)} \\
+    L_f \frac{dI_f}{dt} &= U_f - R_f I_f
+        && \text{(field)} \\
+    T_m &= L_m I_f I_a
+        && \text{(electromagnetic torque) [N m]} \\
+    U_i &= L_m I_f \omega_m
+        && \text{(back-emf) [V]}
+    \end{align*}
 
 with :math:`L_m` the mutual inductance (torque / emf constant per field ampere). The
 shaft equation :math:`J_m \, d\omega_m/dt = T_m - T_{load}` belongs to whatever

@@ -1,12 +1,16 @@
 r"""Single-speed reduction gear and open differential on the driven axle.
 
 .. math::
+   :nowrap:
 
+    \begin{align*}
     \omega_m &= i_g \frac{\omega_{left} + \omega_{right}}{2}
-        \qquad \text{motor speed from the driven wheels} \\
+        && \text{motor speed from the driven wheels} \\
     T_{axle} &= T_m i_g \eta \quad \text{if } T_m \omega_m \ge 0
-        \qquad \text{(motoring: power flows to the wheels)} \\
-    T_{axle} &= T_m i_g / \eta \quad \text{otherwise} \qquad \text{(regenerating: power flows back)}
+        && \text{(motoring: power flows to the wheels)} \\
+    T_{axle} &= T_m i_g / \eta \quad \text{otherwise}
+        && \text{(regenerating: power flows back)}
+    \end{align*}
 
 The open differential splits :math:`T_{axle}` equally, :math:`T_{axle} / 2` per
 driven wheel (the reference study's code gave each wheel the whole axle torque). The

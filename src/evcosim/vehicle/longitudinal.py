@@ -17,11 +17,10 @@ plus the motor rotor reflected through the gear, :math:`J_{motor} i_g^2`), and
     F_{grade} &= m g \sin\theta \\
     F_x &= \mu F_{z,f} \, \mathrm{MF}(\kappa), \qquad
         \kappa = \frac{\omega r - V}{\sqrt{V^2 + v_{lo}^2}} \\
-    \mathrm{MF}(k) &= \sin\left(C \arctan\left(B k - E (B k - \arctan(B k))\right)\right)
-        \qquad \text{(Pacejka Magic Formula, } D = 1) \\
+    \mathrm{MF}(k) &= \sin\left(C \arctan\left(B k - E (B k - \arctan(B k))\right)\right) \\
     F_{z,f} &= m g \cos\theta \, \frac{l_r}{L} - m g \sin\theta \, \frac{h}{L}
-        \qquad \text{(static front axle load)}
 
+(MF the Pacejka Magic Formula with D = 1, :math:`F_{z,f}` the static front axle load);
 :math:`\mathrm{sg}(v) = \tanh(v / v_\varepsilon)` regularises the sign of the
 resisting forces at standstill so that a car at rest with no torque stays at rest;
 the slip denominator keeps :math:`\kappa` defined from standstill (:math:`v_{lo}`),
@@ -33,9 +32,10 @@ Power:
 
 .. math::
 
-    T_{axle} \omega = \frac{d}{dt}\left(\frac{m_t V^2}{2} + \frac{J_f \omega^2}{2}
-    + m g s \sin\theta\right) + F_{aero} V + F_{roll} V + F_x (\omega r - V)
-    + T_{bf}\, \mathrm{sg}(\omega)\, \omega + F_{br} V
+    T_{axle} \omega &= \frac{d}{dt}\left(\frac{m_t V^2}{2} + \frac{J_f \omega^2}{2}
+        + m g s \sin\theta\right) \\
+    &\quad + F_{aero} V + F_{roll} V + F_x (\omega r - V)
+        + T_{bf}\, \mathrm{sg}(\omega)\, \omega + F_{br} V
 
 every term is integrated as an energy state (J) for the energy audit. The 3D
 multibody car replaces this model with the same inputs and outputs.
