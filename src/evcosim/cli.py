@@ -131,8 +131,8 @@ def cmd_show(args) -> int:
 
 def cmd_params(args) -> int:
     from .errors import ConfigError
-    from .scenarios.build import DRIVERS, VEHICLE_MODELS, COMMON
-    schemas = list(COMMON.values()) + [v[0] for v in VEHICLE_MODELS.values()] + [d[0] for d in DRIVERS.values()]
+    from .scenarios.build import all_schemas
+    schemas = all_schemas()
     names = [s.section for s in schemas]
     if args.section and args.section not in names:
         raise ConfigError(f"no section {args.section!r}", allowed=", ".join(names))
