@@ -51,8 +51,11 @@ def print_summary(summary: dict, out=None):
     for w in summary.get("warnings", []):
         print(f"  warning: {w}", file=out)
     s = summary["solver"]
+    tm = summary.get("timing_s")
+    took = (f"integration {tm['integration'] * 1e3:.1f} ms, compile {tm['compile'] * 1e3:.0f} ms, "
+            f"output {tm['output'] * 1e3:.1f} ms" if tm else f"{s['wall_time_s'] * 1e3:.1f} ms")
     print(f"  solver {s['method']}: {s['n_steps']} steps ({s['n_rejected']} rejected), {s['n_rhs']} rhs, "
-          f"{s['n_jac']} Jacobians, {s['wall_time_s'] * 1e3:.1f} ms", file=out)
+          f"{s['n_jac']} Jacobians; {took}", file=out)
 
 
 def cmd_run(args) -> int:
@@ -63,7 +66,9 @@ def cmd_run(args) -> int:
     model = build_model(args.scenario, args.set)
     options = solver_options(model.config, model.input_spacing)
     method = args.method or model.config["solver"]["method"]
-    result = run_model(model, method=method, options=options, progress=sys.stderr.isatty() and not args.quiet)
+    result = run_model(model, method=method, options=options, progress=sys.stderr.isatty() and not args.quiet,
+                       notify=None if args.quiet else lambda text: print(f"evcosim: {text}", file=sys.stderr,
+                                                                         flush=True))
     outdir = Path(args.out) if args.out else Path("out") / model.config["scenario"]["name"]
     fmt = args.format or model.config["output"]["format"]
     write_result(result, outdir, fmt)

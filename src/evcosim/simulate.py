@@ -34,6 +34,43 @@ def solver_options(cfg: dict, input_spacing: float = float("inf")) -> SolverOpti
                          max_steps=s["max_steps"])
 
 
+class CompileWatch:
+    """Listens to numba's compilations (``numba:compile`` events, which fire only
+    on a cache miss, so a warm cache costs nothing): ``notify(text)`` is told once,
+    before the first compilation, what is compiled; ``seconds`` is the time spent
+    compiling, ``count`` the compilations (nested ones included), ``on_done`` is
+    called after each outermost compilation (the progress bar then starts anew)."""
+
+    def __init__(self, what: str, notify=None, on_done=None):
+        self.what, self.notify, self.on_done = what, notify, on_done
+        self.seconds, self.count, self._depth, self._t0 = 0.0, 0, 0, 0.0
+
+    def listener(self):
+        from numba.core import event
+
+        watch = self
+
+        class _Listener(event.Listener):
+            def on_start(self, ev):
+                if watch._depth == 0:
+                    if watch.count == 0 and watch.notify is not None:
+                        from ._cache import cache_root
+                        watch.notify(f"compiling {watch.what} (once per machine and evcosim version, "
+                                     f"typically 10-40 s; cached in {cache_root()})")
+                    watch._t0 = time.perf_counter()
+                watch._depth += 1
+                watch.count += 1
+
+            def on_end(self, ev):
+                watch._depth -= 1
+                if watch._depth == 0:
+                    watch.seconds += time.perf_counter() - watch._t0
+                    if watch.on_done is not None:
+                        watch.on_done()
+
+        return event.install_listener("numba:compile", _Listener())
+
+
 class _ProgressBar:
     """A tqdm bar in simulated seconds, shown only once a run has taken 2 s."""
 
@@ -45,32 +82,56 @@ class _ProgressBar:
     def __call__(self, t: float):
         self.bar.update(max(0.0, min(t, self.bar.total) - self.bar.n))
 
+    def restart(self):
+        """After a compilation: shown from now on, its clock started anew."""
+        self.bar.delay = 0.0
+        self.bar.reset(total=self.bar.total)
+
     def close(self):
         self.bar.close()
 
 
 def run_model(model: Model, *, method: str | None = None, options: SolverOptions | None = None,
-              progress: bool = False) -> Result:
+              progress: bool = False, notify=None) -> Result:
     """Integrate a built model and assemble its Result.
 
     ``progress`` shows a progress bar on standard error for runs longer than 2 s
-    (with the integrators that report progress: SciPy's and CVODE)."""
+    (with the integrators that report progress: SciPy's and CVODE);
+    ``notify(text)``, when given, is told before code is compiled (first run of a
+    model or an integrator). The summary's ``timing_s`` gives the compile,
+    integration and output times apart."""
     method = method or model.config["solver"]["method"]
     options = options or solver_options(model.config, model.input_spacing)
     bar = _ProgressBar(model.t_end) if progress else None
     options.progress = bar
+    weak = model.config["scenario"]["coupling"] == "weak"
+    watch = CompileWatch(f"the model and the {'weak-coupling master and ' if weak else ''}integrator {method}",
+                         notify, bar.restart if bar is not None else None)
     t0 = time.perf_counter()
     coupling = None
-    try:
-        if model.config["scenario"]["coupling"] == "weak":
-            from .coupling.weak.scenario import run_weak
-            sol, coupling, _ = run_weak(model, method, options)
-        else:
-            sol = get_solver(method).solve(model.assembly.problem(), model.t_eval, options)
-    finally:
-        if bar is not None:
-            bar.close()
-        options.progress = None
+    with watch.listener():
+        try:
+            if weak:
+                from .coupling.weak.scenario import run_weak
+                sol, coupling, _ = run_weak(model, method, options)
+            else:
+                sol = get_solver(method).solve(model.assembly.problem(), model.t_eval, options)
+        finally:
+            if bar is not None:
+                bar.close()
+            options.progress = None
+        t_solved, compile_solve = time.perf_counter(), watch.seconds
+        result = _assemble(model, sol, method, coupling, t0)
+    timing = dict(compile=watch.seconds, integration=max(t_solved - t0 - compile_solve, 0.0),
+                  output=max(time.perf_counter() - t_solved - (watch.seconds - compile_solve), 0.0))
+    result.summary["timing_s"] = timing
+    result.summary["solver"].update(compile_time_s=compile_solve, integration_time_s=timing["integration"],
+                                    compilations=watch.count)
+    return result
+
+
+def _assemble(model, sol, method, coupling, t0) -> Result:
+    """Status, columns, summary and warnings of a finished integration."""
     status, message = "success", ""
     if sol.status == "event":
         action = model.event_actions.get(sol.event, "error")
@@ -92,6 +153,9 @@ def run_model(model: Model, *, method: str | None = None, options: SolverOptions
     if coupling is not None:
         summary["coupling"] = coupling
         summary["warnings"] += coupling["warnings"]
+    if model.cycle is not None and summary["figures"]:
+        from .drivers.cycle_tracker import tracking_warnings
+        summary["warnings"] += tracking_warnings(model.cycle.t, model.cycle.v, summary["figures"], model.t_end)
     res = summary["energy_audit"].get("relative_residual", 0.0)
     if res > AUDIT_WARNING:
         summary["warnings"].append(

@@ -16,7 +16,9 @@ The assembly is emitted as Python source (a module with ``rhs``, ``outputs`` and
 functions, so the whole right-hand side is a single compiled function with no
 Python between the sub-models; the module is written once per topology into the
 cache folder and loaded from there afterwards (numba caches its machine code).
-Parameter values are data (``p``), so changing them never recompiles.
+Parameter values are data (``p``), and so are the bounds of each subsystem's
+parameter block, so changing the values or the length of a table (a new cycle)
+never recompiles.
 """
 
 from __future__ import annotations
@@ -96,23 +98,30 @@ class Assembly:
                     raise ModelError(f"input {s.name}.{i} is not connected")
 
     def _layout(self):
+        # p = [signal scratch | block bounds (k + 1) | p_1 | ... | p_k]. The generated
+        # functions read each block's bounds from p at run time: a parameter block's
+        # length (a cycle's or a schedule's table) is data, and a new length must
+        # not change the generated source, which would compile it again.
         self.x_slices, self.p_slices, self.v_slices = {}, {}, {}
-        ix = ip = iv = 0
+        # scratch for the exchanged signals: the generated functions allocate nothing
+        # per evaluation (an allocation costs more than a component)
+        self.u_scratch, self.v_scratch = {}, {}
+        ip = 0
+        for s in self.subsystems:
+            self.u_scratch[s.name] = (ip, ip + max(s.n_u, 1))
+            ip += max(s.n_u, 1)
+            self.v_scratch[s.name] = (ip, ip + max(s.n_v, 1))
+            ip += max(s.n_v, 1)
+        self.n_scratch = ip
+        self.bounds_at = ip
+        ip += len(self.subsystems) + 1
+        ix = iv = 0
         for s in self.subsystems:
             self.x_slices[s.name] = (ix, ix + s.n_x)
             self.p_slices[s.name] = (ip, ip + s.params.size)
             self.v_slices[s.name] = (iv, iv + s.n_v)
             ix, ip, iv = ix + s.n_x, ip + s.params.size, iv + s.n_v
         self.n_x, self.n_p, self.n_v = ix, ip, iv
-        # scratch for the exchanged signals at the end of p: the generated functions
-        # allocate nothing per evaluation (an allocation costs more than a component)
-        self.u_scratch, self.v_scratch = {}, {}
-        for s in self.subsystems:
-            self.u_scratch[s.name] = (ip, ip + max(s.n_u, 1))
-            ip += max(s.n_u, 1)
-            self.v_scratch[s.name] = (ip, ip + max(s.n_v, 1))
-            ip += max(s.n_v, 1)
-        self.n_scratch = ip - self.n_p
         self.state_names = tuple(f"{s.name}.{n}" for s in self.subsystems for n in s.states)
         self.output_names = tuple(f"{s.name}.{n}" for s in self.subsystems for n in s.outputs)
         self.units = {f"{s.name}.{n}": s.units.get(n, "") for s in self.subsystems
@@ -183,20 +192,20 @@ class Assembly:
                 va, vb = self.v_scratch[s.name]
                 B.append(f"    u{k} = p[{ua}:{ub}]")
                 B.append(f"    v{k} = p[{va}:{vb}]")
+                B.append(f"    q{k} = p[int(p[{self.bounds_at + k}]):int(p[{self.bounds_at + k + 1}])]")
             done, combined = set(), set()
             for name in self._order:
                 s = self.by_name[name]
                 k = idx[name]
                 a, b = self.x_slices[name]
-                pa, pb = self.p_slices[name]
                 ready = all(self.source_of[(name, i)][0] in done for i in s.inputs)
                 if with_derivs and ready and s.outputs_derivatives_fn is not None:
                     B += gather(s)
-                    B.append(f"    _b{k}(t, y[{a}:{b}], u{k}, p[{pa}:{pb}], v{k}, dy[{a}:{b}])")
+                    B.append(f"    _b{k}(t, y[{a}:{b}], u{k}, q{k}, v{k}, dy[{a}:{b}])")
                     combined.add(name)
                 else:
                     B += gather(s, only=set(s.feedthrough))
-                    B.append(f"    _o{k}(t, y[{a}:{b}], u{k}, p[{pa}:{pb}], v{k})")
+                    B.append(f"    _o{k}(t, y[{a}:{b}], u{k}, q{k}, v{k})")
                 done.add(name)
             if out_name:
                 for s in self.subsystems:
@@ -213,8 +222,7 @@ class Assembly:
                         continue
                     k = idx[s.name]
                     a, b = self.x_slices[s.name]
-                    pa, pb = self.p_slices[s.name]
-                    B.append(f"    _d{k}(t, y[{a}:{b}], u{k}, p[{pa}:{pb}], dy[{a}:{b}])")
+                    B.append(f"    _d{k}(t, y[{a}:{b}], u{k}, q{k}, dy[{a}:{b}])")
             return B
 
         L += ["", "@njit(cache=True)", "def rhs(t, y, p, dy):"] + body(True, None)
@@ -224,10 +232,9 @@ class Assembly:
             if s.name in self.e_slices:
                 k = idx[s.name]
                 a, b = self.x_slices[s.name]
-                pa, pb = self.p_slices[s.name]
                 ea, eb = self.e_slices[s.name]
                 B = gather(s)
-                L += B + [f"    _e{k}(t, y[{a}:{b}], u{k}, p[{pa}:{pb}], g[{ea}:{eb}])"]
+                L += B + [f"    _e{k}(t, y[{a}:{b}], u{k}, q{k}, g[{ea}:{eb}])"]
         L += ["    return", "",
               "@njit(cache=True)",
               "def series(ts, ys, p, out, dout):",
@@ -251,12 +258,15 @@ class Assembly:
     # --- problems ------------------------------------------------------------
     @property
     def params(self) -> np.ndarray:
-        """Packed parameters of all subsystems followed by the signal scratch area.
+        """The signal scratch area, the bounds of the parameter blocks (as floats)
+        and the packed parameters of all subsystems, shape (n_p,).
 
         The generated functions write exchanged inputs and outputs into the scratch
         area; nothing reads it before writing, so sharing one ``p`` across calls is
         safe, but concurrent calls need a ``p`` each."""
-        return np.concatenate([s.params for s in self.subsystems] + [np.zeros(self.n_scratch)])
+        bounds = [self.p_slices[s.name][0] for s in self.subsystems] + [self.n_p]
+        return np.concatenate([np.zeros(self.n_scratch), np.asarray(bounds, float)]
+                              + [s.params for s in self.subsystems])
 
     @property
     def x0(self) -> np.ndarray:

@@ -3,12 +3,14 @@ provenance of each schedule), and user cycle files.
 
 A cycle file is CSV with a header naming a time column (``time_s``) and a speed
 column (``speed_mps``, or ``speed_kmh`` / ``speed_mph``, converted to m/s), time
-strictly increasing from any start, speeds finite and >= 0.
+strictly increasing from any start, speeds finite and >= 0, UTF-8 text, every row
+with as many columns as the header (blank rows are skipped).
 """
 
 from __future__ import annotations
 
 import csv
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -35,9 +37,21 @@ class Cycle:
         return float(self.t[-1] - self.t[0])
 
 
-def load_cycle(name_or_path: str, *, key: str = "driver.cycle", origin: str | None = None) -> Cycle:
+#: rows kept beyond the span a run needs: the monotone cubic's slope at a knot
+#: depends on its neighbours and the end formula on three knots, so with three rows
+#: past the span the interpolant over the span is the one of the whole file
+ROWS_BEYOND = 3
+_FIRST_CHUNK_B, _CHUNK_B = 1 << 16, 1 << 20   # bytes of lines parsed per numpy call
+
+
+def load_cycle(name_or_path: str, *, key: str = "driver.cycle", origin: str | None = None,
+               span: float | None = None) -> Cycle:
     """A built-in cycle by name, or a CSV file by path; bad files raise ConfigError
-    naming the file and line."""
+    naming the file, line and column.
+
+    ``span`` [s]: the run needs the cycle only up to its first time + ``span``; the
+    file is read in blocks and reading stops ``ROWS_BEYOND`` rows after that (None:
+    the whole file)."""
     if name_or_path in BUILT_IN:
         path = HERE / BUILT_IN[name_or_path]
         name = name_or_path
@@ -49,38 +63,126 @@ def load_cycle(name_or_path: str, *, key: str = "driver.cycle", origin: str | No
                               allowed=", ".join(BUILT_IN) + " or a CSV file path")
     src = str(path)
     st = path.stat()
-    cache_key = (str(path.resolve()), st.st_mtime_ns, st.st_size)
-    if cache_key in _PARSED:          # parsed and checked before, file unchanged
-        t, v = _PARSED[cache_key]
-        return Cycle(name=name, t=t.copy(), v=v.copy(), source=src)
-    with open(path, newline="") as fh:
-        rows = list(csv.reader(fh))
-    if not rows:
-        raise ConfigError("empty file", source=src, line=1)
-    header = [h.strip() for h in rows[0]]
-    speed_cols = [c for c in header if c in SPEED_COLUMNS]
-    if "time_s" not in header or not speed_cols:
-        raise ConfigError(f"header {header} lacks the columns", source=src, line=1,
-                          allowed="time_s and one of " + ", ".join(SPEED_COLUMNS))
-    it, iv = header.index("time_s"), header.index(speed_cols[0])
-    scale = SPEED_COLUMNS[speed_cols[0]]
-    t, v = [], []
-    for ln, row in enumerate(rows[1:], start=2):
-        if not row or all(not c.strip() for c in row):
-            continue
-        try:
-            ti, vi = float(row[it]), float(row[iv]) * scale
-        except (ValueError, IndexError):
-            raise ConfigError(f"row {row} is not two numbers in columns time_s, {speed_cols[0]}",
-                              source=src, line=ln) from None
-        if not (np.isfinite(ti) and np.isfinite(vi)) or vi < 0:
-            raise ConfigError(f"speed {row[iv]} must be finite and >= 0", source=src, line=ln)
-        if t and ti <= t[-1]:
-            raise ConfigError(f"time {ti} s does not increase (previous row {t[-1]} s)", source=src, line=ln,
-                              allowed="strictly increasing time")
-        t.append(ti)
-        v.append(vi)
-    if len(t) < 2:
+    cache_key = (str(path.resolve()), st.st_mtime_ns, st.st_size, span)
+    if cache_key not in _PARSED:          # parsed and checked before, file unchanged
+        _PARSED[cache_key] = _read(path, src, span)
+    t, v = _PARSED[cache_key]
+    return Cycle(name=name, t=t.copy(), v=v.copy(), source=src)
+
+
+def _decode(raw: bytes, src: str, line: int, encoding: str = "utf-8") -> str:
+    try:
+        return raw.decode(encoding)
+    except UnicodeDecodeError as exc:
+        raise ConfigError(f"byte {exc.start + 1} of the line (0x{raw[exc.start]:02x}) is not UTF-8 text",
+                          source=src, line=line, allowed="a CSV text file in UTF-8") from None
+
+
+def _read(path: Path, src: str, span: float | None):
+    """(t, v) [s, m/s] of a cycle file, checked row by row (see :func:`load_cycle`)."""
+    with open(path, "rb") as fh:
+        first = fh.readline()
+        if not first.strip():
+            raise ConfigError("empty file or empty header line", source=src, line=1,
+                              allowed="a header naming time_s and one of " + ", ".join(SPEED_COLUMNS))
+        header = [h.strip() for h in next(csv.reader([_decode(first, src, 1, "utf-8-sig")]))]
+        speed_cols = [c for c in header if c in SPEED_COLUMNS]
+        if "time_s" not in header or not speed_cols:
+            shown = repr(header) if len(repr(header)) <= 80 else repr(header)[:77] + "..."
+            raise ConfigError(f"header {shown} lacks the columns", source=src, line=1,
+                              allowed="time_s and one of " + ", ".join(SPEED_COLUMNS))
+        cols = _Columns(src, header, header.index("time_s"), header.index(speed_cols[0]),
+                        SPEED_COLUMNS[speed_cols[0]])
+        ts, vs = [], []
+        line, hint, t_last, t_stop, n_beyond = 1, _FIRST_CHUNK_B, None, None, 0
+        while True:
+            block = fh.readlines(hint)
+            if not block:
+                break
+            hint = _CHUNK_B
+            t, v = cols.parse(block, line + 1, t_last)
+            line += len(block)
+            if t.size:
+                if t_stop is None and span is not None:
+                    t_stop = (ts[0][0] if ts else t[0]) + span
+                if t_stop is not None:
+                    beyond = np.flatnonzero(t > t_stop)
+                    if n_beyond + beyond.size >= ROWS_BEYOND:
+                        keep = beyond[ROWS_BEYOND - n_beyond - 1] + 1
+                        ts.append(t[:keep])
+                        vs.append(v[:keep])
+                        break
+                    n_beyond += beyond.size
+                ts.append(t)
+                vs.append(v)
+                t_last = float(t[-1])
+    t = np.concatenate(ts) if ts else np.zeros(0)
+    if t.size < 2:
         raise ConfigError("a cycle needs at least two rows", source=src)
-    _PARSED[cache_key] = (np.asarray(t), np.asarray(v))
-    return Cycle(name=name, t=np.asarray(t), v=np.asarray(v), source=src)
+    return t, np.concatenate(vs)
+
+
+class _Columns:
+    """The parser of a cycle file's data rows: blocks of lines at a time through
+    numpy, and line by line (to name the line and column) when a block fails."""
+
+    def __init__(self, src, header, it, iv, scale):
+        self.src, self.header, self.it, self.iv, self.scale = src, header, it, iv, scale
+        self.n = len(header)
+
+    def parse(self, block: list[bytes], line0: int, t_last) -> tuple[np.ndarray, np.ndarray]:
+        """(t, v) of the lines ``block`` (``line0``: the first one's line number);
+        ``t_last`` the previous block's last time."""
+        try:
+            text = b"".join(block).decode("utf-8")
+        except UnicodeDecodeError:
+            text = None
+        if text is not None:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")   # an empty block
+                try:
+                    a = np.loadtxt(text.splitlines(), delimiter=",", usecols=(self.it, self.iv), ndmin=2,
+                                   dtype=float, comments=None)
+                except ValueError:
+                    a = None
+            if a is not None and text.count(",") == (self.n - 1) * a.shape[0]:
+                t, v = a[:, 0], a[:, 1] * self.scale
+                prev = np.concatenate([[-np.inf if t_last is None else t_last], t[:-1]])
+                if np.all(np.isfinite(t)) and np.all(np.isfinite(v)) and np.all(v >= 0) and np.all(t > prev):
+                    return t, v
+        return self._slow(block, line0, t_last)
+
+    def _name(self, j):
+        return f"column {j + 1} ({self.header[j]})"
+
+    def _slow(self, block, line0, t_last):
+        t, v = [], []
+        for ln, raw in enumerate(block, start=line0):
+            row = next(csv.reader([_decode(raw, self.src, ln)]), [])
+            if not row or all(not c.strip() for c in row):
+                continue
+            if len(row) != self.n:
+                raise ConfigError(f"{len(row)} columns, the header has {self.n}", source=self.src, line=ln,
+                                  allowed=", ".join(self.header))
+            vals = []
+            for j in (self.it, self.iv):
+                try:
+                    x = float(row[j])
+                except ValueError:
+                    raise ConfigError(f"{self._name(j)}: {row[j].strip()!r} is not a number", source=self.src,
+                                      line=ln) from None
+                if not np.isfinite(x):
+                    raise ConfigError(f"{self._name(j)}: {row[j].strip()} is not finite", source=self.src,
+                                      line=ln, allowed="finite numbers")
+                vals.append(x)
+            ti, vi = vals[0], vals[1] * self.scale
+            if vi < 0:
+                raise ConfigError(f"{self._name(self.iv)}: speed {row[self.iv].strip()} is negative",
+                                  source=self.src, line=ln, allowed=">= 0")
+            prev = t[-1] if t else t_last
+            if prev is not None and ti <= prev:
+                raise ConfigError(f"{self._name(self.it)}: time {ti} s does not increase (previous row "
+                                  f"{prev} s)", source=self.src, line=ln, allowed="strictly increasing time")
+            t.append(ti)
+            v.append(vi)
+        return np.asarray(t, float), np.asarray(v, float)

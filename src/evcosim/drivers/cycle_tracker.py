@@ -144,6 +144,53 @@ def outputs(t, x, u, p, v):
     _signals(_control(t, x, u, p), v)
 
 
+#: the tracking band [km/h] of the summary's share outside it
+BAND_KMH = 2.0
+#: a run "cannot follow its cycle" above this share of the time outside the band...
+OFF_BAND_SHARE = 0.05
+#: ... or above this largest tracking error [km/h]
+MAX_ERROR_KMH = 10.0
+#: a cycle is "coarse" where the smooth curve the driver follows leaves the straight
+#: lines between its points by more than this [km/h] (half the band)
+COARSE_KMH = 0.5 * BAND_KMH
+
+
+def smooth_departure_kmh(t, v, t_end: float | None = None) -> float:
+    """Largest distance [km/h] between the monotone cubic the driver follows and the
+    piecewise-linear schedule the tracking error is taken against, over
+    [t[0], t[0] + t_end] (sampled at 1/8 of every interval; t [s], v [m/s])."""
+    t = np.asarray(t, float)
+    v = np.asarray(v, float)
+    if t.size < 3:
+        return 0.0
+    from scipy.interpolate import PchipInterpolator
+    s = np.linspace(0.0, 1.0, 9)[1:-1]
+    tt = (t[:-1, None] + s[None, :] * np.diff(t)[:, None]).ravel()
+    if t_end is not None:
+        tt = tt[tt <= t[0] + t_end]
+    if not tt.size:
+        return 0.0
+    return float(np.max(np.abs(PchipInterpolator(t, v)(tt) - np.interp(tt, t, v))) * 3.6)
+
+
+def tracking_warnings(t, v, figures: dict, t_end: float | None = None) -> list[str]:
+    """The summary's warnings on cycle tracking: a coarse cycle (``COARSE_KMH``), and
+    a run that did not follow its cycle (``OFF_BAND_SHARE``, ``MAX_ERROR_KMH``)."""
+    out = []
+    d = smooth_departure_kmh(t, v, t_end)
+    if d > COARSE_KMH:
+        out.append(f"the cycle's points are coarse: the smooth curve the driver follows departs by up to "
+                   f"{d:.3g} km/h from the straight lines between them, against which the tracking error is "
+                   f"taken (coarse: more than {COARSE_KMH:g} km/h); tabulate the cycle more finely (every "
+                   f"second, as the standard cycles) for a meaningful tracking error")
+    share, peak = figures.get("tracking_share_outside_2kmh"), figures.get("tracking_max_abs_kmh")
+    if share is not None and (share > OFF_BAND_SHARE or peak > MAX_ERROR_KMH):
+        out.append(f"the car does not follow its cycle: {share:.1%} of the time outside +-{BAND_KMH:g} km/h, "
+                   f"largest error {peak:.3g} km/h (limits {OFF_BAND_SHARE:.0%} of the time, "
+                   f"{MAX_ERROR_KMH:g} km/h); the cycle asks for more than the car or the driver's gains give")
+    return out
+
+
 def build(d: dict, cycle_t, cycle_v, *, m_eq: float, vehicle: dict, name: str = "driver") -> Subsystem:
     """Driver for the cycle (t [s], v [m/s]) and the car's road load (``vehicle`` section)."""
     import math

@@ -25,6 +25,7 @@ Connection file (TOML)::
     rtol = 1e-4                   # optional: error weights of the adaptive step
     max_iterations = 20           # optional: iterated scheme
     iteration_tol = 1e-8          # optional: iterated scheme
+    max_steps = 10000000          # optional: most macro steps x rate (a longer fixed-step run is refused)
     output = "cosim.csv"          # optional; relative to this file
     scenario = "full-throttle"    # for native units (optional, default full-throttle)
     set = ["battery.soc0=0.7"]    # overrides of that scenario (optional)
@@ -53,7 +54,7 @@ from ..errors import ConfigError, ModelError
 #: keys of [cosim] handed to the master's options as they are
 PASSED = {"adaptive": str, "rtol": float, "atol": float, "H_min": float, "H_max": float,
           "max_iterations": int, "iteration_tol": float, "on_nonconvergence": str, "algebraic_loop": str,
-          "inner": str}
+          "inner": str, "max_steps": int}
 
 
 @dataclass

@@ -17,6 +17,7 @@ from ..coupling.tight import Assembly
 from ..cycles import Cycle, load_cycle
 from ..drivers import cycle_tracker, pedal_schedule
 from ..errors import ConfigError
+from ..limits import check_table
 from ..vehicle import bench, longitudinal
 from .loader import COUPLING, OUTPUT, SCENARIO, SOLVER, Scenario, load_scenario
 
@@ -73,7 +74,9 @@ def _driver_pedals(cfg, sc, vehicle_name, m_eq):
 def _driver_cycle(cfg, sc, vehicle_name, m_eq):
     d = cfg["driver"]
     src, line = sc.locate("driver.cycle")
-    cyc = load_cycle(d["cycle"], origin=f"{src}:{line}" if line else src)
+    t_end = cfg["scenario"]["t_end_s"]   # the run reads the cycle up to its end and the preview
+    cyc = load_cycle(d["cycle"], origin=f"{src}:{line}" if line else src,
+                     span=t_end + d["preview_s"] if t_end > 0 else None)
     vehicle_cfg = cfg.get("vehicle") or cfg["bench"]
     knots = cyc.t - cyc.t[0]
     sub = cycle_tracker.build(d, knots, cyc.v, m_eq=m_eq, vehicle=vehicle_cfg)
@@ -89,10 +92,14 @@ DRIVERS = {
 
 COMMON = {s.section: s for s in (SCENARIO, SOLVER, COUPLING, OUTPUT, *powertrain.SCHEMAS)}
 
+#: sections used only with one value of a [scenario] key: section -> (key, value)
+USED_WITH = {"coupling": ("coupling", "weak")}
 
-def schemas_for(vehicle_model: str, driver: str) -> dict:
-    """Section name -> schema for one choice of vehicle model and driver."""
-    out = dict(COMMON)
+
+def schemas_for(vehicle_model: str, driver: str, coupling: str = "weak") -> dict:
+    """Section name -> schema for one choice of vehicle model, driver and coupling."""
+    top = dict(vehicle_model=vehicle_model, driver=driver, coupling=coupling)
+    out = {n: s for n, s in COMMON.items() if n not in USED_WITH or top[USED_WITH[n][0]] == USED_WITH[n][1]}
     vs = VEHICLE_MODELS[vehicle_model][0]
     ds = DRIVERS[driver][0]
     out[vs.section] = vs
@@ -100,19 +107,64 @@ def schemas_for(vehicle_model: str, driver: str) -> dict:
     return out
 
 
+def _locate_section(sc: Scenario, section: str) -> tuple[str, int | None, str]:
+    """(source, line, key) where ``section`` was given: its header in the file, or
+    the first override that sets a key of it."""
+    if section in sc.lines:
+        return sc.source, sc.lines[section], section
+    for k in sorted(sc.override_keys):
+        if k.split(".", 1)[0] == section:
+            return "--set", None, k
+    src, line = sc.locate(section)
+    return src, line, section
+
+
 def resolve(sc: Scenario) -> dict:
-    """Every section of the scenario validated and completed with defaults."""
+    """Every section of the scenario validated and completed with defaults; a
+    section the run does not use is refused (its settings would be ignored)."""
     top = SCENARIO.resolve(sc.section("scenario"), locate=sc.locate)
-    schemas = schemas_for(top["vehicle_model"], top["driver"])
+    schemas = schemas_for(top["vehicle_model"], top["driver"], top["coupling"])
     for section in sc.raw:
         if section not in schemas:
-            src, line = sc.locate(section)
-            raise ConfigError(f"section [{section}] is not used by vehicle_model = "
-                              f"{top['vehicle_model']!r}, driver = {top['driver']!r}",
-                              key=section, source=src, line=line, allowed=", ".join(schemas))
+            src, line, key = _locate_section(sc, section)
+            choice = ", ".join(f"{k} = {top[k]!r}" for k in ("vehicle_model", "driver", "coupling"))
+            raise ConfigError(f"section [{section}] is not used by {choice}; its settings would be ignored",
+                              key=key, source=src, line=line, allowed=", ".join(schemas))
     cfg = {name: schema.resolve(sc.section(name), locate=sc.locate) for name, schema in schemas.items()}
     cfg["scenario"] = top
     return cfg
+
+
+def _refuse(sc: Scenario, key: str, message: str, allowed: str):
+    src, line = sc.locate(key)
+    raise ConfigError(message, key=key, source=src, line=line, allowed=allowed)
+
+
+def check_span(sc: Scenario, cfg: dict, t_end: float, asm: Assembly, from_cycle: bool) -> None:
+    """Settings that only make sense within the run's length, and the size of the
+    output table, checked before anything is allocated."""
+    top = cfg["scenario"]
+    for key in ("h_s", "first_step_s"):   # a step longer than the run would be cut silently
+        h = cfg["solver"][key]
+        if h > t_end:
+            _refuse(sc, f"solver.{key}", f"{h:g} s is longer than the run ({t_end:g} s)",
+                    f"(0, {t_end:g}] s, or 0 for the method's choice")
+    c = cfg.get("coupling")
+    if c is not None:
+        if c["macro_step_s"] > t_end:
+            _refuse(sc, "coupling.macro_step_s", f"{c['macro_step_s']:g} s is longer than the run ({t_end:g} s)",
+                    f"(0, {t_end:g}] s")
+        if c["H_max_s"] and c["H_min_s"] > c["H_max_s"]:
+            _refuse(sc, "coupling.H_min_s", f"{c['H_min_s']:g} s is larger than H_max_s = {c['H_max_s']:g} s",
+                    f"(0, {c['H_max_s']:g}] s")
+    rows = t_end / top["output_step_s"] + 2
+    key = "driver.cycle" if from_cycle else "scenario.t_end_s"
+    src, line = sc.locate(key)
+    # the output table: states, their rates and the outputs at every output time
+    span = f"the cycle's {t_end:g} s" if from_cycle else f"{t_end:g} s"
+    check_table(f"the output table ({span} every {top['output_step_s']:g} s)", rows,
+                2 * asm.n_x + asm.n_v + 1, key=key, source=src, line=line,
+                remedy="shorten the run (scenario.t_end_s) or coarsen scenario.output_step_s")
 
 
 def build_model(sc: Scenario | str, overrides: list[str] | None = None) -> Model:
@@ -141,6 +193,7 @@ def build_model(sc: Scenario | str, overrides: list[str] | None = None) -> Model
             raise ConfigError("t_end_s must be > 0 for a pedal schedule", key="scenario.t_end_s",
                               source=src, line=line, allowed="(0, inf) s")
         t_end = cyc.duration
+    check_span(sc, cfg, t_end, asm, from_cycle=top["t_end_s"] == 0.0)
     n = int(round(t_end / top["output_step_s"]))
     t_eval = np.linspace(0.0, t_end, n + 1) if abs(n * top["output_step_s"] - t_end) < 1e-9 * t_end \
         else np.append(np.arange(0.0, t_end, top["output_step_s"]), t_end)

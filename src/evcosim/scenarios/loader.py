@@ -65,6 +65,9 @@ COUPLING = Schema("coupling", [
     Param("inner", "jacobi", "-", "sweep inside an iterated step", kind="str",
           choices=("jacobi", "gauss-seidel")),
     Param("max_iterations", 20, "-", "most repetitions of an iterated macro step", kind="int", lo=1),
+    Param("max_steps", 10_000_000, "-", "most communication steps of the fastest unit (macro steps, rejected "
+          "ones included, x its rate): a fixed-step run needing more is refused before it starts, an adaptive "
+          "one stops there as failed with its partial results", kind="int", lo=1),
     Param("iteration_tol", 1e-6, "-", "relative change of the coupling values that ends the iteration",
           lo=1e-14, hi=1.0),
     Param("nepce", False, "-", "energy-conserving correction of the axle torque (NEPCE)", kind="bool"),

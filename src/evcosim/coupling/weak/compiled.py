@@ -58,13 +58,13 @@ NH, H0, STOP_UNIT, N_MACRO, N_ITER, MAX_IT, N_NONCONV, N_ENERGY, STATUS, N_COMM,
 T_AT, H_AT, H_WANT = range(3)
 # Work.opt: run-wide settings (floats)
 (O_SCHEME, O_INNER, O_KMAX, O_STARTUP, O_MAXIT, O_ITTOL, O_NEPCE, O_MINFLOW, O_ONERROR, O_ADAPT, O_RTOL,
- O_HMIN, O_HMAX, O_FACMIN, O_FACMAX, O_SAFETY) = range(16)
+ O_HMIN, O_HMAX, O_FACMIN, O_FACMAX, O_SAFETY, O_MAXMACRO) = range(17)
 # step control
 OFF, RICHARDSON, DEFECT = 0, 1, 2
 # schemes / sweep modes
 JACOBI, GAUSS_SEIDEL, ITERATED = 0, 1, 2
 # kernel status
-DONE, STOPPED, NONCONVERGED, REINIT_FAILED, FULL, PAUSED = 0, 1, 2, 3, 4, 5
+DONE, STOPPED, NONCONVERGED, REINIT_FAILED, FULL, PAUSED, LIMIT = 0, 1, 2, 3, 4, 5, 6
 
 _WORK_FIELDS = [
     "ui", "fl", "ff", "fa", "vbuf", "lbuf", "tbuf",
@@ -562,8 +562,9 @@ def _accepted(W, H):
 def run_kernel(W, t_end, bps, t_pause):
     """Master.run's loop from W.fv (T, H, H_want) and W.iv[IB] (set-up done) to
     t_end; returns the status (DONE, STOPPED, NONCONVERGED, REINIT_FAILED, or, with
-    the place saved, FULL when a table needs more rows and PAUSED once T >= t_pause
-    for a progress report)."""
+    the place saved, FULL when a table needs more rows, PAUSED once T >= t_pause
+    for a progress report and LIMIT when the macro steps allowed by max_steps are
+    used up)."""
     adapt = int(W.opt[O_ADAPT])
     kmax = int(W.opt[O_KMAX])
     H_min, H_max = W.opt[O_HMIN], W.opt[O_HMAX]
@@ -574,10 +575,11 @@ def run_kernel(W, t_end, bps, t_pause):
     while T < t_end - eps:
         full = (W.iv[NH] + 3 > W.ht.size or W.iv[N_ENERGY] + 3 > W.energy.shape[1]
                 or W.iv[N_NONCONV] + 3 > W.nonconv.shape[0])
-        if full or T >= t_pause:
+        limit = W.iv[N_MACRO] + W.iv[N_REJ] >= W.opt[O_MAXMACRO]
+        if full or T >= t_pause or limit:
             W.fv[T_AT], W.fv[H_AT] = T, H
             W.iv[IB] = ib
-            return FULL if full else PAUSED
+            return FULL if full else (PAUSED if T >= t_pause else LIMIT)
         while ib < bps.size and bps[ib] <= T + eps:
             if abs(bps[ib] - T) <= eps:   # on a breakpoint: the history restarts here
                 W.iv[H0] = W.iv[NH] - 1
@@ -779,7 +781,7 @@ def run(master, t0: float, t_end: float, bps, progress=None) -> tuple:
     for u in units:
         hv[idx[u.name], :nh0, :len(u.outputs)] = m._hv[u.name]
     names = [b[0] for b in m.bonds]
-    opt = np.zeros(O_SAFETY + 1)
+    opt = np.zeros(O_MAXMACRO + 1)
     opt[O_SCHEME] = {"jacobi": JACOBI, "gauss-seidel": GAUSS_SEIDEL, "iterated": ITERATED}[m.scheme]
     opt[O_INNER] = JACOBI if opts.inner == "jacobi" else GAUSS_SEIDEL
     opt[O_KMAX], opt[O_STARTUP], opt[O_MAXIT] = m._k, float(m._startup), opts.max_iterations
@@ -788,6 +790,7 @@ def run(master, t0: float, t_end: float, bps, progress=None) -> tuple:
     opt[O_ADAPT] = {"off": OFF, "richardson": RICHARDSON, "defect": DEFECT}[opts.adaptive]
     opt[O_RTOL], opt[O_HMIN], opt[O_HMAX] = opts.rtol, opts.H_min, opts.H_max
     opt[O_FACMIN], opt[O_FACMAX], opt[O_SAFETY] = opts.fac_min, opts.fac_max, opts.safety
+    opt[O_MAXMACRO] = m._max_macro
     iv = np.zeros(IB + 1, np.int64)
     iv[NH], iv[H0], iv[STOP_UNIT] = nh0, m._h0, -1
     fa = np.array([S.addr[k] for k in ("CVode", "CVodeSetStopTime", "CVodeReInit", *COUNTERS)], np.int64)
@@ -842,6 +845,8 @@ def run(master, t0: float, t_end: float, bps, progress=None) -> tuple:
             m._scale[(u.name, i)] = float(scale[k, i])
     if iv[STOP_UNIT] >= 0:
         m._stop = units[int(iv[STOP_UNIT])].name
+    if status == LIMIT:
+        m._limit = float(arrays["fv"][T_AT])
     ne = int(iv[N_ENERGY])
     for b, n in enumerate(names):
         m._energy[n] += list(W.energy[b, :ne])

@@ -91,6 +91,12 @@ def at_limit_text(H_min, T, what, err) -> str:
             f"with {what} {err:.3g} > 1")
 
 
+def steps_text(max_steps, rate, n_macro, n_rejected, T) -> str:
+    return (f"max_steps = {max_steps} communication steps reached at t = {T:.6g} s ({n_macro} macro steps "
+            f"and {n_rejected} rejected, x rate {rate}): the adaptive macro step became too small "
+            f"(raise H_min) or the run is too long for max_steps")
+
+
 @dataclass(frozen=True)
 class PowerBond:
     """A power bond across the coupling: ``effort`` and ``flow`` name the two
@@ -135,6 +141,11 @@ class WeakOptions:
         (kinks of a driver's input table): a communication point is placed on
         each, and the extrapolation history restarts there (as at t0), so that
         polynomials never reach across a kink.
+    max_steps : most communication steps of the fastest unit, i.e. macro steps
+        (rejected ones included) x the highest rate. With a fixed step the count is
+        known and a run above it is refused before it starts (ConfigError); an
+        adaptive run that reaches it stops with status "failed" and its partial
+        results.
     startup : "iterate" (default, with units that can roll back) takes the first k
         macro steps, while fewer than k + 1 communication points exist, with the
         iterated scheme, so that the start-up does not lower the order to 1;
@@ -169,6 +180,7 @@ class WeakOptions:
     refresh_feedthrough: bool = True
     breakpoints: tuple = ()
     compiled: bool = True
+    max_steps: int = 10_000_000
 
     def check(self):
         def bad(key, value, allowed):
@@ -194,6 +206,8 @@ class WeakOptions:
             bad("algebraic_loop", self.algebraic_loop, "iterate, warn, error")
         if self.max_iterations < 1:
             bad("max_iterations", self.max_iterations, "integers >= 1")
+        if not isinstance(self.max_steps, (int, np.integer)) or self.max_steps < 1:
+            bad("max_steps", self.max_steps, "integers >= 1")
 
 
 @dataclass
@@ -561,6 +575,8 @@ class Master:
         self._nonconverged = []
         self._h0 = 0
         bps = sorted(float(b) for b in opts.breakpoints if t0 < b < t_end)
+        self._limit = None
+        self._max_macro = self._check_steps(t0, t_end, len(bps))
         ib = 0
         self._refresh = [n for n in self.order if self.by_name[n].feedthrough] if opts.refresh_feedthrough else []
         self._startup = opts.startup == "iterate" and self._k > 0 and all(u.can_rollback for u in self.units)
@@ -594,6 +610,9 @@ class Master:
             if T >= t_note:
                 progress(T)
                 t_note = T + every
+            if n_macro + n_rej >= self._max_macro:   # coupling.max_steps (adaptive; fixed: refused before)
+                self._limit = T
+                break
             while ib < len(bps) and bps[ib] <= T + eps:
                 if abs(bps[ib] - T) <= eps:  # on a breakpoint: the history restarts here
                     self._h0 = len(self._ht[self.order[0]]) - 1
@@ -669,6 +688,9 @@ class Master:
             else:
                 status, message = "failed", f"unit {u.name!r}: {u.failed}"
             # the other units are left at the last communication point
+        elif self._limit is not None:
+            status, message = "failed", steps_text(opts.max_steps, max(self.rate.values()), n_macro, n_rej,
+                                                   self._limit)
         if self._executor is not None:
             self._executor.shutdown()
         energy = {}
@@ -686,6 +708,26 @@ class Master:
                           status=status, message=message, event=event, stats=stats, energy=energy,
                           warnings=list(self.warnings), scheme=self.scheme,
                           wall_time_s=time.perf_counter() - wall0, loops=self.loops)
+
+    def _check_steps(self, t0, t_end, n_breakpoints) -> int:
+        """Macro steps allowed by ``max_steps``; a fixed-step run that needs more,
+        or whose history would not fit in memory, is refused here."""
+        opts = self.options
+        rate = max(self.rate.values())
+        if opts.adaptive == "off":
+            n = math.ceil((t_end - t0) / opts.H * (1 - 1e-12)) + n_breakpoints
+            if n * rate > opts.max_steps:
+                raise ConfigError(f"(t_end - t0) / H x rate = {t_end - t0:g} s / {opts.H:g} s x {rate} = "
+                                  f"{n * rate:.3g} communication steps exceed max_steps = {opts.max_steps}",
+                                  key="coupling.max_steps",
+                                  allowed=f"a macro step of at least {(t_end - t0) * rate / opts.max_steps:.3g} s, "
+                                  "or a larger max_steps")
+            from ...limits import check_table
+            n_out = max(len(u.outputs) for u in self.units)
+            check_table(f"the coupling history ({n} macro steps)", n + 1,
+                        1 + len(self.units) * n_out + len(self.bonds), key="coupling.H",
+                        remedy="a longer macro step or a shorter run")
+        return max(1, opts.max_steps // rate)
 
     def _warn(self, msg):
         self.warnings.append(msg)

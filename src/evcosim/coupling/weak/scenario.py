@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ...errors import ConfigError
 from ...solvers.base import SolveResult, SolverOptions, SolverStats
 from .master import Master, PowerBond, WeakOptions
 from .native import NativeUnit
@@ -41,7 +42,12 @@ def weak_options(cfg: dict) -> WeakOptions:
                        inner=c["inner"], max_iterations=c["max_iterations"],
                        iteration_tol=c["iteration_tol"], nepce=c["nepce"],
                        rates={"powertrain": c["powertrain_rate"], "vehicle": c["vehicle_rate"]},
-                       parallel=c["parallel"], compiled=c["compiled"])
+                       parallel=c["parallel"], compiled=c["compiled"], max_steps=c["max_steps"])
+
+
+#: WeakOptions field keys -> the [coupling] keys they come from
+SCENARIO_KEYS = {"coupling.H": "coupling.macro_step_s", "coupling.H_min": "coupling.H_min_s",
+                 "coupling.H_max": "coupling.H_max_s"}
 
 
 def build_units(model, options: SolverOptions, method: str):
@@ -87,8 +93,14 @@ def run_weak(model, method: str, options: SolverOptions):
         wo.gs_order = ("powertrain", "vehicle") if gs == "powertrain-first" else ("vehicle", "powertrain")
     if model.config["coupling"]["breakpoints"]:   # the knots of the driver's input table: kinks
         wo.breakpoints = tuple(model.input_knots)
-    master = Master(units, conns, wo)
-    wr = master.run(0.0, model.t_end, record_times=model.t_eval, progress=options.progress)
+    try:
+        master = Master(units, conns, wo)
+        wr = master.run(0.0, model.t_end, record_times=model.t_eval, progress=options.progress)
+    except ConfigError as exc:   # placed in the scenario, under the scenario's key
+        if exc.source or not exc.key:
+            raise
+        key = SCENARIO_KEYS.get(exc.key, exc.key)
+        raise ConfigError(exc.detail, key=key, allowed=exc.allowed).located(*model.scenario.locate(key)) from None
     asm = model.assembly
     m = model.t_eval.size
     cols = {n: j for j, n in enumerate(asm.state_names)}
