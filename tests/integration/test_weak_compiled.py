@@ -153,3 +153,15 @@ def test_the_compiled_loop_serves_native_cvode_units_only():
     m = master()
     m.units[1]._stepper = None   # not a CVODE stepper
     assert not compiled.eligible(m)
+
+
+def test_both_loops_stop_alike_at_max_steps_with_partial_results():
+    """An adaptive run stops as failed when its macro steps (rejected ones included)
+    reach coupling.max_steps; both loops stop at the same step."""
+    fast, slow = both("pedal-cycle", SHORT + ['coupling.adaptive="defect"', "coupling.macro_step_s=0.001",
+                                              "coupling.rtol=1e-4", "coupling.max_steps=30"])
+    assert fast.status == "failed" and "max_steps = 30 communication steps reached" in fast.message
+    c = fast.summary["coupling"]
+    assert c["macro_steps"] + c["rejected_steps"] == 30
+    assert 0.0 < fast.t[-1] < 16.0 and fast.summary["t_reached_s"] < 16.0
+    assert_same(fast, slow)

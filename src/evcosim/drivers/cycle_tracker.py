@@ -150,22 +150,27 @@ BAND_KMH = 2.0
 OFF_BAND_SHARE = 0.05
 #: ... or above this largest tracking error [km/h]
 MAX_ERROR_KMH = 10.0
-#: a cycle is "coarse" where the smooth curve the driver follows leaves the straight
-#: lines between its points by more than this [km/h] (half the band)
+#: a cycle is "coarse" where, over an interval between its points longer than
+#: COARSE_INTERVAL_S (the standard cycles are tabulated every second), the smooth
+#: curve the driver follows leaves the straight line by more than COARSE_KMH
 COARSE_KMH = 0.5 * BAND_KMH
+COARSE_INTERVAL_S = 1.0
 
 
-def smooth_departure_kmh(t, v, t_end: float | None = None) -> float:
+def smooth_departure_kmh(t, v, t_end: float | None = None, min_interval: float = 0.0) -> float:
     """Largest distance [km/h] between the monotone cubic the driver follows and the
     piecewise-linear schedule the tracking error is taken against, over
-    [t[0], t[0] + t_end] (sampled at 1/8 of every interval; t [s], v [m/s])."""
+    [t[0], t[0] + t_end] and the intervals longer than ``min_interval`` [s]
+    (sampled at 1/8 of every interval; t [s], v [m/s])."""
     t = np.asarray(t, float)
     v = np.asarray(v, float)
     if t.size < 3:
         return 0.0
     from scipy.interpolate import PchipInterpolator
     s = np.linspace(0.0, 1.0, 9)[1:-1]
-    tt = (t[:-1, None] + s[None, :] * np.diff(t)[:, None]).ravel()
+    dt = np.diff(t)
+    long = dt > min_interval * (1 + 1e-9)
+    tt = (t[:-1, None][long] + s[None, :] * dt[long][:, None]).ravel()
     if t_end is not None:
         tt = tt[tt <= t[0] + t_end]
     if not tt.size:
@@ -177,12 +182,12 @@ def tracking_warnings(t, v, figures: dict, t_end: float | None = None) -> list[s
     """The summary's warnings on cycle tracking: a coarse cycle (``COARSE_KMH``), and
     a run that did not follow its cycle (``OFF_BAND_SHARE``, ``MAX_ERROR_KMH``)."""
     out = []
-    d = smooth_departure_kmh(t, v, t_end)
+    d = smooth_departure_kmh(t, v, t_end, COARSE_INTERVAL_S)
     if d > COARSE_KMH:
-        out.append(f"the cycle's points are coarse: the smooth curve the driver follows departs by up to "
-                   f"{d:.3g} km/h from the straight lines between them, against which the tracking error is "
-                   f"taken (coarse: more than {COARSE_KMH:g} km/h); tabulate the cycle more finely (every "
-                   f"second, as the standard cycles) for a meaningful tracking error")
+        out.append(f"the cycle's points are coarse: between points more than {COARSE_INTERVAL_S:g} s apart the "
+                   f"smooth curve the driver follows departs by up to {d:.3g} km/h (coarse: more than "
+                   f"{COARSE_KMH:g} km/h) from the straight lines against which the tracking error is taken; "
+                   f"tabulate the cycle every second, as the standard cycles, for a meaningful tracking error")
     share, peak = figures.get("tracking_share_outside_2kmh"), figures.get("tracking_max_abs_kmh")
     if share is not None and (share > OFF_BAND_SHARE or peak > MAX_ERROR_KMH):
         out.append(f"the car does not follow its cycle: {share:.1%} of the time outside +-{BAND_KMH:g} km/h, "

@@ -720,7 +720,8 @@ class Master:
                 raise ConfigError(f"(t_end - t0) / H x rate = {t_end - t0:g} s / {opts.H:g} s x {rate} = "
                                   f"{n * rate:.3g} communication steps exceed max_steps = {opts.max_steps}",
                                   key="coupling.max_steps",
-                                  allowed=f"a macro step of at least {(t_end - t0) * rate / opts.max_steps:.3g} s, "
+                                  allowed=f"at most max_steps: a macro step of at least "
+                                  f"{(t_end - t0) * rate / opts.max_steps:.3g} s at rate {rate}, a lower rate, "
                                   "or a larger max_steps")
             from ...limits import check_table
             n_out = max(len(u.outputs) for u in self.units)
