@@ -13,6 +13,7 @@ import time
 
 import numpy as np
 
+from .errors import ConfigError
 from .results.record import Result, build_columns, summarise
 from .scenarios.build import Model, build_model
 from .scenarios.loader import Scenario
@@ -116,6 +117,10 @@ def run_model(model: Model, *, method: str | None = None, options: SolverOptions
                 sol, coupling, _ = run_weak(model, method, options)
             else:
                 sol = get_solver(method).solve(model.assembly.problem(), model.t_eval, options)
+        except ConfigError as exc:   # a setting refused by the integrator: placed in the scenario
+            if exc.source or not exc.key or "." not in exc.key:
+                raise
+            raise exc.located(*model.scenario.locate(exc.key)) from None
         finally:
             if bar is not None:
                 bar.close()
@@ -176,7 +181,6 @@ def simulate(scenario: Scenario | str = "cycle", overrides: list[str] | None = N
     options = solver_options(model.config, model.input_spacing)
     for k, v in solver_kwargs.items():
         if not hasattr(options, k):
-            from .errors import ConfigError
             raise ConfigError(f"unknown solver option {k!r}", allowed=", ".join(options.__dict__))
         setattr(options, k, v)
     return run_model(model, method=method, options=options)

@@ -165,3 +165,14 @@ def test_both_loops_stop_alike_at_max_steps_with_partial_results():
     assert c["macro_steps"] + c["rejected_steps"] == 30
     assert 0.0 < fast.t[-1] < 16.0 and fast.summary["t_reached_s"] < 16.0
     assert_same(fast, slow)
+
+
+def test_both_loops_stop_alike_at_the_memory_budget_of_the_history(monkeypatch):
+    """An adaptive run's history grows with its steps: it stops where the memory
+    budget would be exceeded (here set small), as failed, with partial results."""
+    monkeypatch.setenv("EVCOSIM_MEMORY_BUDGET_BYTES", "3e5")
+    fast, slow = both("pedal-cycle", SHORT + ['coupling.adaptive="defect"', "coupling.macro_step_s=0.001",
+                                              "coupling.H_max_s=0.004"])
+    assert fast.status == "failed" and "the coupling history's memory budget (3e+05 B" in fast.message
+    assert 0.0 < fast.summary["t_reached_s"] < 16.0
+    assert_same(fast, slow)

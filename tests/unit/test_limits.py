@@ -180,6 +180,7 @@ def _scenario(tmp_path, body):
     ('[coupling]\nscheme = "jacobi"\n', "coupling", 4, "scenario, solver, output"),   # a tight run
     ('[solver]\nmethod = "rk4"\nh_s = 5.0\n', "solver.h_s", 6, "(0, 2] s, or 0"),
     ('[solver]\nfirst_step_s = 3.0\n', "solver.first_step_s", 5, "(0, 2] s"),
+    ('output_step_s = 2.5\n', "scenario.output_step_s", 4, "(0, 2] s"),
     ('coupling = "weak"\n[coupling]\nmacro_step_s = 2.5\n', "coupling.macro_step_s", 6, "(0, 2] s"),
     ('coupling = "weak"\n[coupling]\nadaptive = "defect"\nH_min_s = 0.5\nH_max_s = 0.1\n',
      "coupling.H_min_s", 7, "(0, 0.1] s"),
@@ -238,3 +239,10 @@ def test_a_run_that_does_not_follow_its_cycle_says_so(share, peak, warned):
     assert bool(w) == warned
     if warned:
         assert "does not follow its cycle" in w[0] and f"{share:.1%}" in w[0]
+
+
+def test_a_fixed_step_run_longer_than_max_steps_is_refused_before_it_starts(tmp_path, capsys):
+    code, out, err = _run(["run", "full-throttle", "--method", "rk4", "--set", "solver.h_s=1e-9",
+                           "--out", str(tmp_path / "o")], capsys)
+    assert code == 2 and "Traceback" not in err
+    assert "--set: solver.h_s:" in err and "1e+10 steps exceed max_steps = 10000000" in err

@@ -144,7 +144,10 @@ def check_span(sc: Scenario, cfg: dict, t_end: float, asm: Assembly, from_cycle:
     """Settings that only make sense within the run's length, and the size of the
     output table, checked before anything is allocated."""
     top = cfg["scenario"]
-    for key in ("h_s", "first_step_s"):   # a step longer than the run would be cut silently
+    if top["output_step_s"] > t_end:   # steps longer than the run would be cut silently
+        _refuse(sc, "scenario.output_step_s", f"{top['output_step_s']:g} s is longer than the run ({t_end:g} s)",
+                f"(0, {t_end:g}] s")
+    for key in ("h_s", "first_step_s"):
         h = cfg["solver"][key]
         if h > t_end:
             _refuse(sc, f"solver.{key}", f"{h:g} s is longer than the run ({t_end:g} s)",

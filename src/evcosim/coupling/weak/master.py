@@ -91,10 +91,11 @@ def at_limit_text(H_min, T, what, err) -> str:
             f"with {what} {err:.3g} > 1")
 
 
-def steps_text(max_steps, rate, n_macro, n_rejected, T) -> str:
-    return (f"max_steps = {max_steps} communication steps reached at t = {T:.6g} s ({n_macro} macro steps "
-            f"and {n_rejected} rejected, x rate {rate}): the adaptive macro step became too small "
-            f"(raise H_min) or the run is too long for max_steps")
+def steps_text(max_steps, rate, n_macro, n_rejected, T, reason="") -> str:
+    what = reason or f"max_steps = {max_steps} communication steps"
+    return (f"{what} reached at t = {T:.6g} s ({n_macro} macro steps and {n_rejected} rejected, x rate "
+            f"{rate}): the adaptive macro step became too small (raise H_min) or the run is too long for "
+            f"max_steps")
 
 
 @dataclass(frozen=True)
@@ -144,8 +145,8 @@ class WeakOptions:
     max_steps : most communication steps of the fastest unit, i.e. macro steps
         (rejected ones included) x the highest rate. With a fixed step the count is
         known and a run above it is refused before it starts (ConfigError); an
-        adaptive run that reaches it stops with status "failed" and its partial
-        results.
+        adaptive run that reaches it (or the memory budget of its history, see
+        :mod:`evcosim.limits`) stops with status "failed" and its partial results.
     startup : "iterate" (default, with units that can roll back) takes the first k
         macro steps, while fewer than k + 1 communication points exist, with the
         iterated scheme, so that the start-up does not lower the order to 1;
@@ -575,7 +576,7 @@ class Master:
         self._nonconverged = []
         self._h0 = 0
         bps = sorted(float(b) for b in opts.breakpoints if t0 < b < t_end)
-        self._limit = None
+        self._limit, self._limit_reason = None, ""
         self._max_macro = self._check_steps(t0, t_end, len(bps))
         ib = 0
         self._refresh = [n for n in self.order if self.by_name[n].feedthrough] if opts.refresh_feedthrough else []
@@ -690,7 +691,7 @@ class Master:
             # the other units are left at the last communication point
         elif self._limit is not None:
             status, message = "failed", steps_text(opts.max_steps, max(self.rate.values()), n_macro, n_rej,
-                                                   self._limit)
+                                                   self._limit, self._limit_reason)
         if self._executor is not None:
             self._executor.shutdown()
         energy = {}
@@ -710,8 +711,9 @@ class Master:
                           wall_time_s=time.perf_counter() - wall0, loops=self.loops)
 
     def _check_steps(self, t0, t_end, n_breakpoints) -> int:
-        """Macro steps allowed by ``max_steps``; a fixed-step run that needs more,
-        or whose history would not fit in memory, is refused here."""
+        """Macro steps allowed by ``max_steps`` (and, adaptive, by the memory budget
+        of the history, :mod:`evcosim.limits`); a fixed-step run that needs more, or
+        whose history would not fit in memory, is refused here."""
         opts = self.options
         rate = max(self.rate.values())
         if opts.adaptive == "off":
@@ -723,12 +725,18 @@ class Master:
                                   allowed=f"at most max_steps: a macro step of at least "
                                   f"{(t_end - t0) * rate / opts.max_steps:.3g} s at rate {rate}, a lower rate, "
                                   "or a larger max_steps")
-            from ...limits import check_table
-            n_out = max(len(u.outputs) for u in self.units)
-            check_table(f"the coupling history ({n} macro steps)", n + 1,
-                        1 + len(self.units) * n_out + len(self.bonds), key="coupling.H",
+        from ...limits import check_table, memory_budget
+        cols = 1 + len(self.units) * max(len(u.outputs) for u in self.units) + len(self.bonds)
+        if opts.adaptive == "off":
+            check_table(f"the coupling history ({n} macro steps)", n + 1, cols, key="coupling.H",
                         remedy="a longer macro step or a shorter run")
-        return max(1, opts.max_steps // rate)
+            return max(1, opts.max_steps // rate)
+        # adaptive: the history grows with the steps taken; it stops at the budget too
+        rows = 2 if opts.adaptive == "richardson" else 1   # history rows per accepted step
+        by_memory = memory_budget() // (8 * cols * rows) - 1
+        self._limit_reason = (f"the coupling history's memory budget ({memory_budget():.3g} B, "
+                              f"{by_memory} macro steps)") if by_memory < opts.max_steps // rate else ""
+        return max(1, min(opts.max_steps // rate, by_memory))
 
     def _warn(self, msg):
         self.warnings.append(msg)
