@@ -127,9 +127,11 @@ def run_model(model: Model, *, method: str | None = None, options: SolverOptions
             options.progress = None
         t_solved, compile_solve = time.perf_counter(), watch.seconds
         result = _assemble(model, sol, method, coupling, t0)
+    t_done = time.perf_counter()
     timing = dict(compile=watch.seconds, integration=max(t_solved - t0 - compile_solve, 0.0),
-                  output=max(time.perf_counter() - t_solved - (watch.seconds - compile_solve), 0.0))
+                  output=max(t_done - t_solved - (watch.seconds - compile_solve), 0.0))
     result.summary["timing_s"] = timing
+    result.summary["wall_time_s"] = t_done - t0   # the three together
     result.summary["solver"].update(compile_time_s=compile_solve, integration_time_s=timing["integration"],
                                     compilations=watch.count)
     return result

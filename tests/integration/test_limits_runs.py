@@ -1,9 +1,11 @@
-"""Runs that report what a user must know: a cycle the car cannot follow, the
-compile time apart from the integration, a weak run stopped at coupling.max_steps."""
+"""Runs that report what a user must know: a cycle the car cannot follow, and the
+compile time apart from the integration and the output (the weak runs stopped at
+coupling.max_steps are in test_weak_compiled, on both master loops)."""
 
 import json
 
 import numpy as np
+import pytest
 from numba import njit
 
 from evcosim.cli import main
@@ -30,7 +32,7 @@ def test_a_cycle_the_car_cannot_follow_is_a_warning(tmp_path, capsys):
     # the times apart, in the summary and the printed line
     tm = s["timing_s"]
     assert set(tm) == {"compile", "integration", "output"} and min(tm.values()) >= 0.0
-    assert sum(tm.values()) <= s["wall_time_s"] * 1.01 + 1e-3
+    assert sum(tm.values()) == pytest.approx(s["wall_time_s"], rel=1e-9)
     assert s["solver"]["compile_time_s"] <= tm["compile"]
     assert "integration" in out and "compile" in out and "output" in out
 
