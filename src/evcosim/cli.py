@@ -61,11 +61,13 @@ def print_summary(summary: dict, out=None):
 def cmd_run(args) -> int:
     from .results.writer import write_result
     from .scenarios.build import build_model
+    from .scenarios.build import refuse_unused
     from .simulate import run_model, solver_options
 
     model = build_model(args.scenario, args.set)
     options = solver_options(model.config, model.input_spacing)
     method = args.method or model.config["solver"]["method"]
+    refuse_unused(model, method)
     result = run_model(model, method=method, options=options, progress=sys.stderr.isatty() and not args.quiet,
                        notify=None if args.quiet else lambda text: print(f"evcosim: {text}", file=sys.stderr,
                                                                          flush=True))

@@ -15,7 +15,7 @@ import numpy as np
 
 from .errors import ConfigError
 from .results.record import Result, build_columns, summarise
-from .scenarios.build import Model, build_model
+from .scenarios.build import Model, build_model, refuse_unused
 from .scenarios.loader import Scenario
 from .solvers.base import SolverOptions
 from .solvers.registry import get_solver
@@ -180,6 +180,7 @@ def simulate(scenario: Scenario | str = "cycle", overrides: list[str] | None = N
     options (rtol, atol, h, max_step, first_step) override the scenario's [solver].
     """
     model = build_model(scenario, overrides)
+    refuse_unused(model, method)
     options = solver_options(model.config, model.input_spacing)
     for k, v in solver_kwargs.items():
         if not hasattr(options, k):

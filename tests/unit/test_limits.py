@@ -246,3 +246,28 @@ def test_a_fixed_step_run_longer_than_max_steps_is_refused_before_it_starts(tmp_
                            "--out", str(tmp_path / "o")], capsys)
     assert code == 2 and "Traceback" not in err
     assert "--set: solver.h_s:" in err and "1e+10 steps exceed max_steps = 10000000" in err
+
+
+@pytest.mark.parametrize("settings, key", [
+    (["solver.h_s=0.01"], "solver.h_s"),                                        # cvode-bdf takes no fixed step
+    (WEAK + ["coupling.rtol=1e-3"], "coupling.rtol"),                           # not adaptive
+    (WEAK + ["coupling.H_max_s=0.5"], "coupling.H_max_s"),
+])
+def test_a_key_the_run_would_ignore_is_refused(tmp_path, capsys, settings, key):
+    args = ["run", "full-throttle", "--out", str(tmp_path / "o")]
+    for s in settings:
+        args += ["--set", s]
+    code, out, err = _run(args, capsys)
+    assert code == 2 and "Traceback" not in err
+    assert f"--set: {key}:" in err and "would be ignored" in err
+
+
+def test_a_key_is_taken_where_the_run_uses_it():
+    from evcosim.scenarios.build import refuse_unused
+    m = build_model("full-throttle", ["solver.h_s=0.01"])
+    refuse_unused(m, "rk4")
+    with pytest.raises(ConfigError, match="solver.h_s"):
+        refuse_unused(m)                        # cvode-bdf
+    m = build_model("full-throttle", WEAK + ["solver.h_s=0.01", 'coupling.adaptive="defect"', "coupling.rtol=1e-3",
+                                             'coupling.vehicle_method="rk4"'])
+    refuse_unused(m)                            # a weak unit on rk4

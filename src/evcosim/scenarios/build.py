@@ -135,6 +135,39 @@ def resolve(sc: Scenario) -> dict:
     return cfg
 
 
+#: keys a run uses only with some settings: key -> (used(cfg, fixed_step), who uses it);
+#: ``fixed_step`` says whether an integrator of the run takes a fixed step
+USED_IF = {
+    "solver.h_s": (lambda cfg, fixed: fixed, "only fixed-step integrators (rk4) take it"),
+    "coupling.rtol": (lambda cfg, fixed: cfg["coupling"]["adaptive"] != "off",
+                      "only the adaptive macro step (coupling.adaptive) uses it"),
+    "coupling.H_min_s": (lambda cfg, fixed: cfg["coupling"]["adaptive"] != "off",
+                         "only the adaptive macro step (coupling.adaptive) uses it"),
+    "coupling.H_max_s": (lambda cfg, fixed: cfg["coupling"]["adaptive"] != "off",
+                         "only the adaptive macro step (coupling.adaptive) uses it"),
+}
+
+
+def refuse_unused(model: "Model", method: str | None = None) -> None:
+    """Refuse a key set to other than its default that a run of ``model`` with the
+    integrator ``method`` (None: solver.method) would ignore (``USED_IF``)."""
+    from ..solvers.registry import SOLVERS
+    sc, cfg = model.scenario, model.config
+    method = method or cfg["solver"]["method"]
+    c = cfg.get("coupling")
+    methods = [c["powertrain_method"] or method, c["vehicle_method"] or method] if c else [method]
+    fixed = any(getattr(SOLVERS.get(m), "fixed", False) for m in methods)
+    for key, (used, who) in USED_IF.items():
+        section, k = key.split(".", 1)
+        if section not in cfg or k not in sc.raw.get(section, {}):
+            continue
+        if cfg[section][k] != COMMON[section].by_key[k].default and not used(cfg, fixed):
+            _refuse(sc, key, f"{cfg[section][k]!r} would be ignored: {who} (this run: "
+                    f"{', '.join(sorted(set(methods)))}"
+                    f"{', coupling.adaptive = ' + repr(cfg['coupling']['adaptive']) if 'coupling' in cfg else ''})",
+                    f"the default {COMMON[section].by_key[k].default!r}, or a run that uses it")
+
+
 def _refuse(sc: Scenario, key: str, message: str, allowed: str):
     src, line = sc.locate(key)
     raise ConfigError(message, key=key, source=src, line=line, allowed=allowed)
