@@ -21,7 +21,7 @@ from ..errors import ConfigError
 HERE = Path(__file__).resolve().parent
 BUILT_IN = {"udds": "udds.csv", "hwfet": "hwfet.csv", "us06": "us06.csv", "wltc3b": "wltc3b.csv",
             "nedc": "nedc.csv"}
-_PARSED: dict = {}   # (path, mtime, size) -> (t, v) of files already read
+_PARSED: dict = {}   # (path, mtime, size, span) -> (t, v) of files already read
 SPEED_COLUMNS = {"speed_mps": 1.0, "speed_kmh": 1.0 / 3.6, "speed_mph": 0.44704}
 
 
