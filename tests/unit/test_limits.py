@@ -223,6 +223,12 @@ def test_standard_cycles_are_not_coarse_and_a_six_point_cycle_is():
     assert len(w) == 1 and "coarse" in w[0] and f"{d:.3g} km/h" in w[0]
     # only the part the run covers counts
     assert cycle_tracker.smooth_departure_kmh(t, v, 10.0) < d
+    # on a coarse cycle the share outside the band is the points' doing; an error they
+    # do not explain still says the car could not follow
+    w = cycle_tracker.tracking_warnings(t, v, {"tracking_share_outside_2kmh": 0.17, "tracking_max_abs_kmh": 3.7})
+    assert len(w) == 1
+    w = cycle_tracker.tracking_warnings(t, v, {"tracking_share_outside_2kmh": 0.3, "tracking_max_abs_kmh": 30.0})
+    assert len(w) == 2 and "does not follow its cycle" in w[1]
 
 
 @pytest.mark.parametrize("share, peak, warned", [

@@ -180,7 +180,8 @@ def smooth_departure_kmh(t, v, t_end: float | None = None, min_interval: float =
 
 def tracking_warnings(t, v, figures: dict, t_end: float | None = None) -> list[str]:
     """The summary's warnings on cycle tracking: a coarse cycle (``COARSE_KMH``), and
-    a run that did not follow its cycle (``OFF_BAND_SHARE``, ``MAX_ERROR_KMH``)."""
+    a run that did not follow its cycle (``OFF_BAND_SHARE``, ``MAX_ERROR_KMH``; on a
+    coarse cycle only a largest error above ``MAX_ERROR_KMH`` + the departure)."""
     out = []
     d = smooth_departure_kmh(t, v, t_end, COARSE_INTERVAL_S)
     if d > COARSE_KMH:
@@ -189,7 +190,13 @@ def tracking_warnings(t, v, figures: dict, t_end: float | None = None) -> list[s
                    f"{COARSE_KMH:g} km/h) from the straight lines against which the tracking error is taken; "
                    f"tabulate the cycle every second, as the standard cycles, for a meaningful tracking error")
     share, peak = figures.get("tracking_share_outside_2kmh"), figures.get("tracking_max_abs_kmh")
-    if share is not None and (share > OFF_BAND_SHARE or peak > MAX_ERROR_KMH):
+    if share is None:
+        return out
+    if d > COARSE_KMH:   # the share outside the band is the coarse points' doing: only an error they
+        failed = peak > MAX_ERROR_KMH + d   # do not explain says the car could not follow
+    else:
+        failed = share > OFF_BAND_SHARE or peak > MAX_ERROR_KMH
+    if failed:
         out.append(f"the car does not follow its cycle: {share:.1%} of the time outside +-{BAND_KMH:g} km/h, "
                    f"largest error {peak:.3g} km/h (limits {OFF_BAND_SHARE:.0%} of the time, "
                    f"{MAX_ERROR_KMH:g} km/h); the cycle asks for more than the car or the driver's gains give")
