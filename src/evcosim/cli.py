@@ -55,8 +55,11 @@ def print_summary(summary: dict, out=None):
     for w in summary.get("warnings", []):
         print(f"  warning: {w}", file=out)
     s = summary["solver"]
+    tm = summary.get("timing_s")
+    took = (f"integration {tm['integration'] * 1e3:.1f} ms, compile {tm['compile'] * 1e3:.0f} ms, "
+            f"output {tm['output'] * 1e3:.1f} ms" if tm else f"{s['wall_time_s'] * 1e3:.1f} ms")
     print(f"  solver {s['method']}: {s['n_steps']} steps ({s['n_rejected']} rejected), {s['n_rhs']} rhs, "
-          f"{s['n_jac']} Jacobians, {s['wall_time_s'] * 1e3:.1f} ms", file=out)
+          f"{s['n_jac']} Jacobians; {took}", file=out)
 
 
 def default_outdir(model) -> Path:
@@ -69,6 +72,7 @@ def default_outdir(model) -> Path:
 def cmd_run(args) -> int:
     from .results.writer import check_output_dir, write_result
     from .scenarios.build import build_model
+    from .scenarios.build import refuse_unused
     from .simulate import run_model, solver_options
 
     if args.method:
@@ -77,8 +81,11 @@ def cmd_run(args) -> int:
     model = build_model(args.scenario, args.set, origin="--set")
     options = solver_options(model.config, model.input_spacing)
     method = args.method or model.config["solver"]["method"]
+    refuse_unused(model, method)
     outdir = check_output_dir(args.out or default_outdir(model), key="--out" if args.out else None)
-    result = run_model(model, method=method, options=options, progress=sys.stderr.isatty() and not args.quiet)
+    result = run_model(model, method=method, options=options, progress=sys.stderr.isatty() and not args.quiet,
+                       notify=None if args.quiet else lambda text: print(f"evcosim: {text}", file=sys.stderr,
+                                                                         flush=True))
     fmt = args.format or model.config["output"]["format"]
     write_result(result, outdir, fmt)
     files = []

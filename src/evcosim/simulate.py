@@ -13,10 +13,10 @@ import time
 
 import numpy as np
 
-from .results.record import Result, build_columns, summarise
-from .scenarios.build import Model, build_model
-from .scenarios.loader import SOLVER, Scenario
 from .errors import ConfigError
+from .results.record import Result, build_columns, summarise
+from .scenarios.build import Model, build_model, refuse_unused
+from .scenarios.loader import SOLVER, Scenario
 from .solvers.base import SolverOptions
 from .solvers.registry import check_name, get_solver
 
@@ -38,6 +38,43 @@ def solver_options(cfg: dict, input_spacing: float = float("inf")) -> SolverOpti
                          max_steps=s["max_steps"])
 
 
+class CompileWatch:
+    """Listens to numba's compilations (``numba:compile`` events, which fire only
+    on a cache miss, so a warm cache costs nothing): ``notify(text)`` is told once,
+    before the first compilation, what is compiled; ``seconds`` is the time spent
+    compiling, ``count`` the compilations (nested ones included), ``on_done`` is
+    called after each outermost compilation (the progress bar then starts anew)."""
+
+    def __init__(self, what: str, notify=None, on_done=None):
+        self.what, self.notify, self.on_done = what, notify, on_done
+        self.seconds, self.count, self._depth, self._t0 = 0.0, 0, 0, 0.0
+
+    def listener(self):
+        from numba.core import event
+
+        watch = self
+
+        class _Listener(event.Listener):
+            def on_start(self, ev):
+                if watch._depth == 0:
+                    if watch.count == 0 and watch.notify is not None:
+                        from ._cache import cache_root
+                        watch.notify(f"compiling {watch.what} (once per machine and evcosim version, "
+                                     f"typically 10-40 s; cached in {cache_root()})")
+                    watch._t0 = time.perf_counter()
+                watch._depth += 1
+                watch.count += 1
+
+            def on_end(self, ev):
+                watch._depth -= 1
+                if watch._depth == 0:
+                    watch.seconds += time.perf_counter() - watch._t0
+                    if watch.on_done is not None:
+                        watch.on_done()
+
+        return event.install_listener("numba:compile", _Listener())
+
+
 class _ProgressBar:
     """A tqdm bar in simulated seconds, shown only once a run has taken 2 s."""
 
@@ -49,39 +86,66 @@ class _ProgressBar:
     def __call__(self, t: float):
         self.bar.update(max(0.0, min(t, self.bar.total) - self.bar.n))
 
+    def restart(self):
+        """After a compilation: shown from now on, its clock started anew."""
+        self.bar.delay = 0.0
+        self.bar.reset(total=self.bar.total)
+
     def close(self):
         self.bar.close()
 
 
 def run_model(model: Model, *, method: str | None = None, options: SolverOptions | None = None,
-              progress: bool = False) -> Result:
+              progress: bool = False, notify=None) -> Result:
     """Integrate a built model and assemble its Result.
 
     ``progress`` shows a progress bar on standard error for runs longer than 2 s
-    (with the integrators that report progress: SciPy's and CVODE)."""
+    (with the integrators that report progress: SciPy's and CVODE);
+    ``notify(text)``, when given, is told before code is compiled (first run of a
+    model or an integrator). The summary's ``timing_s`` gives the compile,
+    integration and output times apart."""
     if method is not None:
         check_name(method, key="method")
     method = method or model.config["solver"]["method"]
     options = options or solver_options(model.config, model.input_spacing)
     bar = _ProgressBar(model.t_end) if progress else None
     options.progress = bar
+    weak = model.config["scenario"]["coupling"] == "weak"
+    watch = CompileWatch(f"the model and the {'weak-coupling master and ' if weak else ''}integrator {method}",
+                         notify, bar.restart if bar is not None else None)
     t0 = time.perf_counter()
     coupling = None
-    try:
-        if model.config["scenario"]["coupling"] == "weak":
-            from .coupling.weak.scenario import run_weak
-            sol, coupling, _ = run_weak(model, method, options)
-        else:
-            sol = get_solver(method).solve(model.assembly.problem(), model.t_eval, options)
-    except ConfigError as exc:
-        # a setting refused while running (the master's cross-checks) is placed where it was set
-        if exc.key and not exc.source:
-            raise exc.located(*model.scenario.locate(exc.key, row=exc.row)) from None
-        raise
-    finally:
-        if bar is not None:
-            bar.close()
-        options.progress = None
+    with watch.listener():
+        try:
+            if weak:
+                from .coupling.weak.scenario import run_weak
+                sol, coupling, _ = run_weak(model, method, options)
+            else:
+                sol = get_solver(method).solve(model.assembly.problem(), model.t_eval, options)
+        except ConfigError as exc:
+            # a setting refused while running (the integrator's, the master's cross-checks)
+            # is placed where it was set
+            if exc.key and "." in exc.key and not exc.source:
+                raise exc.located(*model.scenario.locate(exc.key, row=exc.row)) from None
+            raise
+        finally:
+            if bar is not None:
+                bar.close()
+            options.progress = None
+        t_solved, compile_solve = time.perf_counter(), watch.seconds
+        result = _assemble(model, sol, method, coupling, t0)
+    t_done = time.perf_counter()
+    timing = dict(compile=watch.seconds, integration=max(t_solved - t0 - compile_solve, 0.0),
+                  output=max(t_done - t_solved - (watch.seconds - compile_solve), 0.0))
+    result.summary["timing_s"] = timing
+    result.summary["wall_time_s"] = t_done - t0   # the three together
+    result.summary["solver"].update(compile_time_s=compile_solve, integration_time_s=timing["integration"],
+                                    compilations=watch.count)
+    return result
+
+
+def _assemble(model, sol, method, coupling, t0) -> Result:
+    """Status, columns, summary and warnings of a finished integration."""
     status, message = "success", ""
     if sol.status == "event":
         action = model.event_actions.get(sol.event, "error")
@@ -103,6 +167,9 @@ def run_model(model: Model, *, method: str | None = None, options: SolverOptions
     if coupling is not None:
         summary["coupling"] = coupling
         summary["warnings"] += coupling["warnings"]
+    if model.cycle is not None and summary["figures"]:
+        from .drivers.cycle_tracker import tracking_warnings
+        summary["warnings"] += tracking_warnings(model.cycle.t, model.cycle.v, summary["figures"], model.t_end)
     res = summary["energy_audit"].get("relative_residual", 0.0)
     if res > AUDIT_WARNING:
         summary["warnings"].append(
@@ -122,6 +189,7 @@ def simulate(scenario: Scenario | str = "cycle", overrides: list[str] | str | No
     :meth:`Result.write`.
     """
     model = build_model(scenario, overrides, origin="override")
+    refuse_unused(model, method)
     options = solver_options(model.config, model.input_spacing)
     for k, v in solver_kwargs.items():
         if k not in SOLVER_KEYS:

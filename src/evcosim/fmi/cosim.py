@@ -30,6 +30,7 @@ Connection file (TOML)::
                                   # new values and re-read their outputs, so the values at a
                                   # communication point are consistent; false keeps the
                                   # outputs of fmi2DoStep as they are (as plain FMI masters do)
+    max_steps = 10000000          # optional: most macro steps x rate (a longer fixed-step run is refused)
     output = "cosim.csv"          # optional; relative to this file
     scenario = "full-throttle"    # for native units (optional, default full-throttle)
     set = ["battery.soc0=0.7"]    # overrides of that scenario (optional)
@@ -61,7 +62,7 @@ from ..textfile import read_text
 #: keys of [cosim] handed to the master's options as they are
 PASSED = {"adaptive": str, "rtol": float, "atol": float, "H_min": float, "H_max": float,
           "max_iterations": int, "iteration_tol": float, "on_nonconvergence": str, "algebraic_loop": str,
-          "inner": str}
+          "inner": str, "max_steps": int}
 
 
 @dataclass
