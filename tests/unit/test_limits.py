@@ -197,7 +197,7 @@ def test_an_override_of_an_unused_section_is_blamed_on_the_override(tmp_path, ca
     code, out, err = _run(["run", "full-throttle", "--set", "coupling.scheme=jacobi", "--out",
                            str(tmp_path / "o")], capsys)
     assert code == 2
-    assert err.startswith("evcosim: error: --set: coupling.scheme: section [coupling] is not used by")
+    assert err.startswith("evcosim: error: --set coupling.scheme=jacobi: coupling.scheme: section [coupling] is not used by")
     assert "coupling = 'tight'" in err
 
 
@@ -251,7 +251,7 @@ def test_a_fixed_step_run_longer_than_max_steps_is_refused_before_it_starts(tmp_
     code, out, err = _run(["run", "full-throttle", "--method", "rk4", "--set", "solver.h_s=1e-9",
                            "--out", str(tmp_path / "o")], capsys)
     assert code == 2 and "Traceback" not in err
-    assert "--set: solver.h_s:" in err and "1e+10 steps exceed max_steps = 10000000" in err
+    assert "--set solver.h_s=1e-9: solver.h_s:" in err and "1e+10 steps exceed max_steps = 10000000" in err
 
 
 @pytest.mark.parametrize("settings, key", [
@@ -265,7 +265,8 @@ def test_a_key_the_run_would_ignore_is_refused(tmp_path, capsys, settings, key):
         args += ["--set", s]
     code, out, err = _run(args, capsys)
     assert code == 2 and "Traceback" not in err
-    assert f"--set: {key}:" in err and "would be ignored" in err
+    given = next(s for s in settings if s.startswith(key + "="))
+    assert f"--set {given}: {key}:" in err and "would be ignored" in err
 
 
 def test_a_key_is_taken_where_the_run_uses_it():

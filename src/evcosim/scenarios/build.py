@@ -118,7 +118,7 @@ def _locate_section(sc: Scenario, section: str) -> tuple[str, int | None, str]:
         return sc.source, sc.lines[section], section
     for k in sorted(sc.override_keys):
         if k.split(".", 1)[0] == section:
-            return "--set", None, k
+            return (*sc.override_keys[k], k)
     src, line = sc.locate(section)
     return src, line, section
 
