@@ -3,9 +3,13 @@
 import numpy as np
 import pytest
 
+from _audit import check_audit, integration_limit
 from evcosim.scenarios.loader import built_in_names
-from evcosim.simulate import AUDIT_WARNING as AUDIT_LIMIT   # 0.1 % of the energy throughput
 from evcosim.simulate import simulate
+
+# the tests' own audit limit at the default settings (cvode-bdf, rtol 1e-6, atol
+# 1): measured up to 2.0e-5 of the throughput, or 230 J on the longest cycles
+DEFAULT_AUDIT = integration_limit("cvode-bdf", 1e-6, 1.0, None)
 
 
 @pytest.fixture(scope="module")
@@ -24,12 +28,9 @@ def _run(runs, name, *overrides):
 def test_energy_audit_closes_on_every_built_in_scenario(runs, name):
     r = _run(runs, name)
     assert r.status == "success", r.message
-    au = r.summary["energy_audit"]
+    # the whole car and each subsystem's own balance (with the axle bond)
+    au = check_audit(r, *DEFAULT_AUDIT)
     assert au["throughput_J"] > 1e5
-    assert au["relative_residual"] < AUDIT_LIMIT, au
-    # each subsystem's own balance (with the axle bond) closes too
-    for sub, res in au["per_subsystem_residual_J"].items():
-        assert abs(res) < AUDIT_LIMIT * au["throughput_J"], (sub, res)
 
 
 @pytest.mark.parametrize("cycle, share", [("hwfet", 0.01), ("nedc", 0.01), ("wltc3b", 0.05), ("us06", 0.25)])
@@ -38,7 +39,7 @@ def test_every_shipped_cycle_runs_and_books_energy(runs, cycle, share):
     has: the car falls behind with the gas pedal floored, not through the driver."""
     r = _run(runs, "cycle", f"driver.cycle={cycle}")
     assert r.status == "success", r.message
-    assert r.summary["energy_audit"]["relative_residual"] < AUDIT_LIMIT
+    check_audit(r, *DEFAULT_AUDIT)
     assert r.summary["figures"]["tracking_share_outside_2kmh"] <= share
     slow = r["vehicle.speed_kmh"] - r["driver.v_target"] * 3.6 < -2.0
     if slow.any():

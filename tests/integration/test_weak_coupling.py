@@ -54,31 +54,65 @@ def critical_step() -> float:
     return lo
 
 
-def relative_amplitudes(H, t_end=1.0):
+def oscillator_run(H, t_end=1.0):
+    """(t, d) of the master's Jacobi/ZOH run: d = x1 - x2, the stretch of the stiff
+    coupling spring, at the communication points."""
     units, conns = ex.oscillator_units()
     res = Master(units, conns, WeakOptions(scheme="jacobi", order=0, H=H)).run(0.0, t_end)
-    d = res.outputs["m1"][:, 0] - res.outputs["m2"][:, 1]  # stretch of the stiff coupling spring
-    n = d.size // 10
-    return np.max(np.abs(d[:n])), np.max(np.abs(d[-n:]))
+    return res.t, res.outputs["m1"][:, 0] - res.outputs["m2"][:, 1]
 
 
-def test_oscillator_jacobi_zoh_unstable_above_theoretical_step():
+def theory_run(t):
+    """d at the times t from the exact one-step map, z_k+1 = Phi(t_k+1 - t_k) z_k
+    (the last step of a run is shorter when H does not divide it)."""
+    z = np.array([0.0, 0.0, 1e-3, 0.0])     # the example's start: x2 = 1 mm
+    d = [z[0] - z[2]]
+    for h in np.diff(t):
+        z = ex.oscillator_jacobi0_map(h) @ z
+        d.append(z[0] - z[2])
+    return np.array(d)
+
+
+def growth_per_second(t, d):
+    """exp(slope / H) of a line fitted to log |d| at the local maxima of |d| over the
+    second half of the run (where the dominant mode has taken over)."""
+    a = np.abs(d[:-1])
+    k = np.arange(a.size)
+    peaks = [i for i in range(a.size // 2, a.size - 1) if a[i] >= a[i - 1] and a[i] >= a[i + 1]]
+    H = t[1] - t[0]
+    return np.exp(np.polyfit(k[peaks], np.log(a[peaks]), 1)[0] / H)
+
+
+def test_oscillator_critical_step_is_the_documented_one():
+    """H* = 0.60 ms (the documented figure; bisection gives 6.0005e-4 s)."""
+    assert critical_step() == pytest.approx(6.0e-4, rel=1e-3)
+
+
+@pytest.mark.parametrize("factor", [0.5, 0.95, 1.05, 2.0])
+def test_oscillator_jacobi_zoh_follows_the_exact_one_step_map(factor):
+    """The master's stretch equals the iterated exact map (measured 5.4e-6 of its
+    largest value at H*/2, 1.8e-7 at 2 H*: the units' integration error); it decays
+    over the run below H* and grows above it."""
     Hc = critical_step()
-    # the stiff mode is sqrt(kc (1/m1 + 1/m2)) = 141 rad/s: the limit is far below its period
-    assert 1e-4 < Hc < 2e-3
-    first, last = relative_amplitudes(0.5 * Hc)
-    assert last < 0.6 * first            # stable: the spring stretch decays
-    first, last = relative_amplitudes(2.0 * Hc)
-    assert last > 5.0 * first            # unstable: it grows (theory: x 9.4 over 1 s)
+    t, d = oscillator_run(factor * Hc)
+    th = theory_run(t)
+    assert np.max(np.abs(d - th)) < 2e-5 * np.max(np.abs(th))
+    n = d.size // 10
+    first, last = np.max(np.abs(d[:n])), np.max(np.abs(d[-n:]))
+    assert (last < first) if factor < 1 else (last > first)
 
 
 def test_oscillator_growth_matches_the_spectral_radius():
-    Hc = critical_step()
-    H = 2.0 * Hc
-    first, last = relative_amplitudes(H)
-    n = int(round(1.0 / H))
+    """At 2 H* the stretch grows rho(Phi)^(1/H) = 9.38 times per second: measured
+    9.380 from the envelope of the second half (2e-4 off). The ratio of the
+    largest stretch in the last and in the first tenth of the run is a different
+    figure (7.65; the exact map's trajectory gives 7.71 too): the windows are
+    0.9 s apart and the start is not in the dominant mode."""
+    H = 2.0 * critical_step()
+    t, d = oscillator_run(H)
     rho = np.max(np.abs(np.linalg.eigvals(ex.oscillator_jacobi0_map(H))))
-    assert last / first == pytest.approx(rho ** n, rel=0.3)
+    assert growth_per_second(t, d) == pytest.approx(rho ** (1.0 / H), rel=1e-3)
+    assert rho ** (1.0 / H) == pytest.approx(9.38, abs=0.005)
 
 
 # --- algebraic loop ----------------------------------------------------------------
@@ -139,7 +173,8 @@ def test_every_built_in_scenario_runs_weakly(name):
                 "iterations", "energy_residual_J", "bond_energy_residual_J"):
         assert key in c
     assert c["scheme"] == "jacobi" and c["extrapolation_order"] == 1 and c["macro_steps"] > 0
-    assert r.summary["energy_audit"]["relative_residual"] < 1e-2
+    # measured up to 4.8e-4 (cycle, 20 s: most of it the bond mismatch)
+    assert r.summary["energy_audit"]["relative_residual"] < 1e-3
     vk = [k for k in r.columns if k.endswith(".V")][0]
     assert np.max(np.abs(r[vk] - tight[vk])) < 0.01 * np.max(np.abs(tight[vk])) + 0.01
     json.dumps(r.summary)
@@ -162,7 +197,9 @@ def test_iterated_is_closer_at_a_coarse_step(pedal_ref):
                                                 "coupling.max_iterations=10"))
     c = it.summary["coupling"]
     assert c["nonconverged_steps"] == 0 and c["max_iterations_used"] <= 10
-    assert error(it, pedal_ref) < 0.5 * error(plain, pedal_ref)
+    # measured 4.70e-4 against 1.56e-3 (3.3 times), at most 2 repetitions per step
+    assert c["max_iterations_used"] <= 2
+    assert error(it, pedal_ref) < 0.35 * error(plain, pedal_ref)
 
 
 def test_adaptive_meets_tolerance_with_fewer_steps(pedal_ref):
@@ -201,8 +238,9 @@ def test_nepce_reduces_the_coupling_energy_residual():
     base = PEDAL16 + weak('coupling.scheme="jacobi"', "coupling.order=0", "coupling.macro_step_s=0.02")
     plain = simulate("pedal-cycle", base).summary["coupling"]
     corr = simulate("pedal-cycle", base + ["coupling.nepce=true"]).summary["coupling"]
-    assert abs(corr["bond_energy_residual_J"]) < 0.2 * abs(plain["bond_energy_residual_J"])
-    assert abs(corr["energy_residual_J"]) < 0.2 * abs(plain["energy_residual_J"])
+    # measured -1006 J -> -10.4 J (96 times less); exchanged-value estimate -993 J -> 2.2 J
+    assert abs(corr["bond_energy_residual_J"]) < 0.015 * abs(plain["bond_energy_residual_J"])
+    assert abs(corr["energy_residual_J"]) < 0.005 * abs(plain["energy_residual_J"])
 
 
 def test_multirate_steps_a_unit_at_its_own_rate(pedal_ref):

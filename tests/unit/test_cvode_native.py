@@ -138,7 +138,8 @@ def test_agrees_with_scikit_sundae_full_throttle(full_throttle):
     # the same library with the same settings: agreement far inside the tolerance
     scale = np.abs(a.y).max(axis=0) + o.atol * pr.atol
     assert np.max(np.abs(a.y - b.y) / scale) < 1e-6
-    assert b.stats.n_steps == a.stats.n_steps or a.stats.n_steps < 0
+    # the scikit-sundae path reads CVODE's own counters: the same steps
+    assert a.stats.n_steps > 0 and b.stats.n_steps == a.stats.n_steps
 
 
 @pytest.mark.skipif(not __import__("os").path.exists("/proc/self/statm"), reason="no /proc")

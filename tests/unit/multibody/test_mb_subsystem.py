@@ -68,19 +68,12 @@ def test_tight_coupling_with_projection_matches_standalone():
     assert max(a for _, _, a in s2.residual_log) < 1e-10
 
 
-def _available():
-    names = []
-    for n in SOLVERS:
-        try:
-            get_solver(n)
-            names.append(n)
-        except Exception:
-            pass
-    return names
-
-
-@pytest.mark.parametrize("method", _available())
+@pytest.mark.parametrize("method", list(SOLVERS))
 def test_every_registered_integrator(method):
+    from evcosim.solvers import cvode_native
+    if method.startswith("cvode-") and not method.endswith("-py") and not cvode_native.available():
+        pytest.skip("SUNDIALS libraries of scikit-sundae not found (the native CVODE cannot load)")
+    solver = get_solver(method)      # any other construction failure fails the test
     # the slider-crank under a constant crank torque over 0.3 s against a tight reference;
     # tolerance scaled with the method: 1e-5 rad (adaptive at rtol 1e-8), 1e-4 rad for
     # fixed-step / low-order methods at their default step
@@ -92,7 +85,7 @@ def test_every_registered_integrator(method):
     s2.set_inputs([0.5])
     prob = s2.problem()
     opts = SolverOptions(rtol=1e-8, atol=1e-2, h=2e-4)
-    res = get_solver(method).solve(prob, np.linspace(0, 0.3, 4), opts)
+    res = solver.solve(prob, np.linspace(0, 0.3, 4), opts)
     assert res.success, res.message
     ic = s.cindex["crank"]
     tol = 1e-5 if method in ("rk45", "dop853", "radau", "bdf", "lsoda", "cvode-bdf", "cvode-adams") else 1e-4
