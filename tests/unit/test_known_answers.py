@@ -214,20 +214,21 @@ def test_regeneration_fades_in_between_the_cutoff_and_twice_it():
 
 # --- cycle driver --------------------------------------------------------------------
 
-def driver(cycle_t, cycle_v, m_eq=1540.0, grade=0.0, **changes):
+def driver(cycle_t, cycle_v, m_eq=1540.0, grade=0.0, fv=0.0, **changes):
     d = dict(cycle_tracker.SCHEMA.defaults(), **changes)
-    veh = dict(VEH, grade_percent=grade)
+    veh = dict(VEH, grade_percent=grade, fv=fv)
     return d, cycle_tracker.build(d, cycle_t, cycle_v, m_eq=m_eq, vehicle=veh)
 
 
-@pytest.mark.parametrize("v_ref, grade", [(10.0, 0.0), (30.0, 0.0), (20.0, 5.0)])
-def test_driver_feed_forward_is_the_road_load(v_ref, grade):
+@pytest.mark.parametrize("v_ref, grade, fv", [(10.0, 0.0, 0.0), (30.0, 0.0, 0.0), (20.0, 5.0, 0.0), (25.0, 0.0, 2e-5)])
+def test_driver_feed_forward_is_the_road_load(v_ref, grade, fv):
     """With Kp = Ki = 0 on a constant cycle the demanded acceleration is the road load
-    F(v) / m_eq = (0.5 rho Cx Af v^2 + f0 m g cos + m g sin) / m_eq, and the gas pedal
+    F(v) / m_eq = (0.5 rho Cx Af v^2 + (f0 + fv v^n) m g cos + m g sin) / m_eq, and the gas pedal
     a_dem / a_gas(V), a_gas = a_gas0 max(1 - V / v_gas0, k_min)."""
     m_eq, th = 1540.0, math.atan(grade / 100)
-    d, sub = driver([0.0, 100.0], [v_ref, v_ref], m_eq=m_eq, grade=grade, Kp_per_s=0.0, Ki_per_s2=0.0)
-    F = 0.5 * 1.225 * 0.30 * 2.2 * v_ref ** 2 + 0.012 * 1500 * 9.81 * math.cos(th) + 1500 * 9.81 * math.sin(th)
+    d, sub = driver([0.0, 100.0], [v_ref, v_ref], m_eq=m_eq, grade=grade, fv=fv, Kp_per_s=0.0, Ki_per_s2=0.0)
+    F = 0.5 * 1.225 * 0.30 * 2.2 * v_ref ** 2 + (0.012 + fv * v_ref ** 2.5) * 1500 * 9.81 * math.cos(th) + \
+        1500 * 9.81 * math.sin(th)
     for V in (v_ref, 0.9 * v_ref):
         gas, brake, v_raw, e, a_dem, a_sat = cycle_tracker._control(50.0, np.zeros(1), np.array([V]), sub.params)
         assert a_dem == pytest.approx(F / m_eq, rel=1e-12)

@@ -20,7 +20,7 @@ official piecewise-linear schedule (output v_target). F_road uses the car's own
 road-load parameters.
 
 State [q (m)]; input [V (m/s)]; outputs [gas, brake, v_target (m/s)].
-Packed parameters: 12 scalars, then the cycle table (n, t..., v..., slopes...).
+Packed parameters: 13 scalars, then the cycle table (n, t..., v..., slopes...).
 """
 
 from __future__ import annotations
@@ -51,8 +51,8 @@ INPUTS = ("V",)
 OUTPUTS = ("gas", "brake", "v_target")
 UNITS = dict(q="m", V="m/s", gas="-", brake="-", v_target="m/s")
 
-KP, KI, TAW, TP, AGAS, VGAS0, KMIN, ABRAKE, C0, C2, GSIN, _RES = range(12)
-N_SCALAR = 12
+KP, KI, TAW, TP, AGAS, VGAS0, KMIN, ABRAKE, C0, C2, GSIN, CV, FVN = range(13)
+N_SCALAR = 13
 
 
 def pchip_slopes(t, v):
@@ -97,7 +97,7 @@ def _control(t, x, u, p):
     V = u[0]
     v_ref, a_prev, v_raw = _ref(p, t)
     e = v_ref - V
-    a_road = p[C0] * np.tanh(v_ref / 0.01) + p[C2] * v_ref * abs(v_ref) + p[GSIN]
+    a_road = (p[C0] + p[CV] * abs(v_ref) ** p[FVN]) * np.tanh(v_ref / 0.01) + p[C2] * v_ref * abs(v_ref) + p[GSIN]
     a_dem = a_prev + a_road + p[KP] * e + p[KI] * x[0]
     a_gas = p[AGAS] * max(1.0 - abs(V) / p[VGAS0], p[KMIN])
     gas = 0.0
@@ -154,6 +154,7 @@ def build(d: dict, cycle_t, cycle_v, *, m_eq: float, vehicle: dict, name: str = 
                                                         d["gas_scale_min"], d["a_brake_mps2"])
     m, g = vehicle["mass_kg"], vehicle["g_mps2"]
     s[C0] = vehicle["f0"] * m * g * math.cos(theta) / m_eq
+    s[CV], s[FVN] = vehicle["fv"] * m * g * math.cos(theta) / m_eq, vehicle["fv_exponent"]
     s[C2] = 0.5 * vehicle["air_density_kgm3"] * vehicle["Cx"] * vehicle["frontal_area_m2"] / m_eq
     s[GSIN] = m * g * math.sin(theta) / m_eq
     t = np.asarray(cycle_t, float)
