@@ -46,3 +46,19 @@ def linear_until(t, y, p, dy):
         for j in range(n):
             s += p[i * n + j] * y[j]
         dy[i] = np.nan if bad else s
+
+
+@njit(cache=True)
+def pedal_plant_derivatives(t, x, u, p, dx):
+    """A point mass that accelerates exactly as the cycle driver's pedal scale
+    assumes: dV/dt = gas a_gas(V) - brake a_brake - (c0 tanh(V / 0.01) + c2 V |V|),
+    a_gas(V) = a_gas0 max(1 - V / v_gas0, k_min); p = [a_gas0, v_gas0, k_min,
+    a_brake, c0, c2]; u = [gas, brake]."""
+    V = x[0]
+    a_gas = p[0] * max(1.0 - abs(V) / p[1], p[2])
+    dx[0] = u[0] * a_gas - u[1] * p[3] - (p[4] * np.tanh(V / 0.01) + p[5] * V * abs(V))
+
+
+@njit(cache=True)
+def pedal_plant_outputs(t, x, u, p, v):
+    v[0] = x[0]

@@ -263,3 +263,37 @@ def test_driver_pi_and_preview_on_a_ramp():
         dx = np.zeros(1)
         cycle_tracker.derivatives(tt, np.array([q]), np.array([V]), sub.params, dx)
         assert dx[0] == pytest.approx((vr - V) + (sat - a) / (Ki * Taw), rel=1e-12, abs=1e-12)
+
+
+@pytest.mark.parametrize("v_ref, dv", [(20.0, 0.01), (20.0, -0.01), (8.0, 0.005)])
+def test_driver_closed_loop_follows_the_linearised_pi_response(v_ref, dv):
+    """The driver on a plant that answers the pedals exactly as its pedal scale
+    assumes, started dv below a constant cycle speed: unsaturated, the loop is
+    e' = -Kp e - Ki q - (a_road(V) - a_road(v_ref)), q' = e, linearised
+    e'' + k e' + Ki e = 0 with k = Kp + 2 c2 v_ref, e(0) = dv, e'(0) = -k dv.
+    Measured agreement 1e-7 to 4.6e-7 of dv (the drag's second-order term and the
+    integration); asserted at 2e-6. Leaving the drag's slope 2 c2 v_ref out of k
+    (0.5 % of Kp) would be a 1e-3 error."""
+    from _odes import pedal_plant_derivatives, pedal_plant_outputs
+    from evcosim.coupling.tight import Assembly
+    from evcosim.solvers.base import SolverOptions
+    from evcosim.solvers.registry import get_solver
+    from evcosim.subsystem import Subsystem
+
+    m_eq = 1540.0
+    d, drv = driver([0.0, 100.0], [v_ref, v_ref], m_eq=m_eq)
+    c0, c2 = 0.012 * 1500 * 9.81 / m_eq, 0.5 * 1.225 * 0.30 * 2.2 / m_eq
+    plant = Subsystem("car", ("V",), ("gas", "brake"), ("V",), dict(V="m/s", gas="-", brake="-"),
+                      np.array([3.0, 45.0, 0.15, 6.0, c0, c2]), np.array([v_ref - dv]),
+                      pedal_plant_derivatives, pedal_plant_outputs, atol=np.array([1e-6]))
+    asm = Assembly([plant, drv], [("car.V", "driver.V"), ("driver.gas", "car.gas"),
+                                  ("driver.brake", "car.brake")])
+    t = np.linspace(0.0, 10.0, 101)
+    sol = get_solver("cvode-bdf").solve(asm.problem(), t, SolverOptions(rtol=1e-11, atol=1e-6))
+    assert sol.status == "success", sol.message
+    V = sol.y[:, asm.state_names.index("car.V")]
+    k, Ki = d["Kp_per_s"] + 2 * c2 * v_ref, d["Ki_per_s2"]
+    s1, s2 = np.roots([1.0, k, Ki])              # two real roots for the default gains
+    A = dv * (-k - s2) / (s1 - s2)               # e = A exp(s1 t) + B exp(s2 t)
+    e = A * np.exp(s1 * t) + (dv - A) * np.exp(s2 * t)
+    assert np.max(np.abs((v_ref - V) - e)) < 2e-6 * abs(dv)
