@@ -7,6 +7,7 @@ coupling error dominates; the error norm is max_t |V - V_ref| / (1 m/s) and
 max_t |Ia - Ia_ref| / (100 A), whichever is larger.
 """
 
+import functools
 import json
 import warnings
 
@@ -54,6 +55,7 @@ def critical_step() -> float:
     return lo
 
 
+@functools.lru_cache(maxsize=None)
 def oscillator_run(H, t_end=1.0):
     """(t, d) of the master's Jacobi/ZOH run: d = x1 - x2, the stretch of the stiff
     coupling spring, at the communication points."""
