@@ -4,7 +4,7 @@ The limits are measured, not taken from the source's warning constant (which
 flags user runs at 1e-3 and may change for its own reasons). A run's residual
 must satisfy |residual| <= rel x throughput + abs_J (results/audit.py), with
 (rel, abs_J) from :func:`integration_limit`, measured on the built-in scenarios
-(bench, full-throttle, pedal-cycle, cycle; 1 s to the whole UDDS):
+(bench, full-throttle, pedal-cycle, cycle; 1 s up to the whole UDDS):
 
 * RK4, fixed step h <= 1e-4 s: 1.1e-14 to 2.1e-14 of the throughput (round-off);
   limit 1e-12. h = 2e-4 and 5e-4 s: up to 7.0e-7 (bench); limit 3e-6. Up to
@@ -12,18 +12,19 @@ must satisfy |residual| <= rel x throughput + abs_J (results/audit.py), with
   limit 2e-2. Beyond: none claimed.
 * Adaptive integrators (cvode-bdf over rtol 1e-3 ... 1e-12 and atol 1 ... 1e-6;
   all 13 integrators at the defaults): the residual follows rtol where atol is
-  small (worst 1.7e-2 x ... at rtol 1e-3 on the UDDS: 17 rtol) and floors at an
-  absolute figure set by atol where it is not (the energy states' absolute
-  scale is 1 J): worst 181 J at atol 1 (UDDS, 9e6 J throughput), 1.4 J at
-  atol 1e-2, 1.1e-3 J at atol 1e-6. Limit rel = 30 rtol, abs_J = 300 J x
-  atol^0.8, at least 1.7 times every measured figure. At rtol 1e-12, atol 1e-5
-  (the tight audit test) that is about 1e-9 of a 1e6 J run.
+  small (worst 1.7e-2 at rtol 1e-3, the whole UDDS) and floors at an absolute
+  figure set by atol where it is not (the energy states' absolute scale is
+  1 J): worst 181 J at atol 1 (UDDS, 9e6 J throughput), 1.4 J at atol 1e-2,
+  1.1e-3 J at atol 1e-6. Limit rel = 30 rtol, abs_J = 300 J x atol^0.8, at
+  least 1.7 times every measured figure. The tight audit test
+  (test_audit_tight.py) sets its own, tighter limits.
 
 Each subsystem's own balance (with its power bond) must close to the same
 limit. In a weak run each unit's integrator restarts at every communication
-point, which costs a little at each (0.5 J x atol^(2/3) per restart allowed,
-twice the measured figure, see :func:`limit_for`). Weak coupling also adds the power-bond mismatch of the co-simulation (the
-axle work the powertrain delivered minus what the vehicle received, reported as
+point, which costs a little each time (0.5 J x atol^(2/3) per restart allowed,
+twice the measured figure, see :func:`limit_for`). Weak coupling also adds the
+power-bond mismatch of the co-simulation (the axle work the powertrain
+delivered minus what the vehicle received, reported as
 ``coupling.bond_energy_residual_J``): the whole-car residual less that mismatch
 must close to the units' integration limit.
 """

@@ -151,8 +151,9 @@ def test_smooth_field_weakening_law(nm, If):
     (4001.0, 0.3, 0.0), (4299.999, 0.3, 0.0), (4301.0, 0.3, -0.005), (6000.0, 0.2, -0.005),
     (3500.0, 0.1, 0.0), (5000.0, 0.05, 0.0), (-3500.0, 0.4, -0.01)])
 def test_source_field_weakening_law(nm, If, delta):
-    """(Just inside each speed threshold: nm is recomputed from rad/s.) The published table: beta = Rf If / Ub + delta (delta 0 up to 2800 rpm, -0.01 to
-    4000, 0 to 4300, -0.005 above; 0 whenever If <= 0.1 A)."""
+    """The published table: beta = Rf If / Ub + delta (delta 0 up to 2800 rpm, -0.01
+    to 4000, 0 to 4300, -0.005 above; 0 whenever If <= 0.1 A). Speeds just inside
+    each threshold: nm is recomputed from rad/s."""
     c, d, lo, hi = ctl.field_command(1, If, nm / RPM, RF, LF, IF0, NB, TAU)
     assert c == pytest.approx(RF * If, rel=1e-15)
     assert d == delta and (lo, hi) == (0.0, 1.0)
