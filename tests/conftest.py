@@ -27,9 +27,10 @@ def _every_run_closes_its_energy_audit(request, monkeypatch):
     real = sim.run_model
     runs = []
 
-    def recording(model, *, method=None, options=None, progress=False):
-        options = options or sim.solver_options(model.config, model.input_spacing)
-        r = real(model, method=method, options=options, progress=progress)
+    def recording(model, *args, **kwargs):
+        # any signature run_model has: the options are read, not replaced
+        r = real(model, *args, **kwargs)
+        options = kwargs.get("options") or sim.solver_options(model.config, model.input_spacing)
         runs.append((r, options))
         return r
 
