@@ -55,16 +55,18 @@ def _rel(a, b):
 def test_fmpy_validates_every_exported_fmu(fmus):
     from fmpy import read_model_description
     from fmpy.validation import validate_fmu
-    from evcosim.scenarios.build import resolve
-    from evcosim.scenarios.loader import load_scenario
+    from evcosim.scenarios.build import build_model
+    from evcosim.scenarios.loader import COUPLING
     for (scenario, role), path in fmus.items():
         assert validate_fmu(str(path)) == [], (scenario, role)
         md = read_model_description(str(path))
-        res = resolve(load_scenario(scenario, []))
+        model = build_model(scenario)
         de = md.defaultExperiment
         assert float(de.startTime) == 0.0
-        assert float(de.stopTime) == res["scenario"]["t_end_s"]
-        assert float(de.stepSize) == res["coupling"]["macro_step_s"]
+        assert float(de.stopTime) == model.t_end > 0
+        # a tight scenario has no [coupling] section: the key's default is the step
+        assert float(de.stepSize) == model.config.get("coupling", {}).get(
+            "macro_step_s", COUPLING.by_key["macro_step_s"].default)
         outputs = [v for v in md.modelVariables if v.causality == "output"]
         assert {u.variable.name for u in md.initialUnknowns} == {v.name for v in outputs}
         units = {u.name: u.baseUnit for u in md.unitDefinitions}

@@ -137,14 +137,16 @@ def fmu_config(role: str, scenario: str = "full-throttle", overrides=None, *, me
     """The resource record of an FMU: role, scenario sections, integrator, fingerprint."""
     from .. import __version__ as version
     from ..scenarios.build import resolve
-    from ..scenarios.loader import load_scenario
+    from ..scenarios.loader import COUPLING, load_scenario
     from ..solvers.registry import get_solver
     if role not in ROLES:
         raise ConfigError(f"no FMU role {role!r}", key="role", allowed=", ".join(ROLES))
     get_solver(method)  # unknown names fail here, not inside the FMU
     sc = load_scenario(scenario, list(overrides or []))
     raw = json.loads(json.dumps(sc.raw))      # TOML values only: plain JSON
-    sub = subsystem_for(role, sc)
+    sub, model = subsystem_for(role, sc, with_model=True)
+    step = model.config["coupling"]["macro_step_s"] if "coupling" in model.config \
+        else COUPLING.by_key["macro_step_s"].default
     return {
         "role": role, "model_identifier": _identifier(role),
         "description": f"evcosim {role} subsystem {sub.name!r} of scenario {sc.name!r}"
@@ -156,6 +158,7 @@ def fmu_config(role: str, scenario: str = "full-throttle", overrides=None, *, me
                       "outputs": list(sub.outputs), "feedthrough": list(sub.feedthrough),
                       "units": dict(sub.units)},
         "fingerprint": fingerprint(sub),
+        "experiment": {"stop_time_s": float(model.t_end), "step_s": float(step)},
     }
 
 

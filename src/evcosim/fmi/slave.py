@@ -118,9 +118,10 @@ def engine(sub, name: str | None = None, *, method: str = DEFAULT_METHOD, rtol: 
                       options=SolverOptions(rtol=rtol, atol=atol, max_step=max_step or None))
 
 
-def subsystem_for(role: str, raw, source: str = "FMU resources"):
+def subsystem_for(role: str, raw, source: str = "FMU resources", *, with_model: bool = False):
     """The subsystem of ``role`` built from a resolved scenario's raw sections, or from
-    a loaded Scenario (whose file lines and overrides then place any error)."""
+    a loaded Scenario (whose file lines and overrides then place any error); with
+    ``with_model``, (subsystem, the built Model)."""
     from ..errors import ConfigError
     from ..scenarios.build import build_model
     from ..scenarios.loader import Scenario
@@ -136,14 +137,15 @@ def subsystem_for(role: str, raw, source: str = "FMU resources"):
         raise ConfigError("role 'car' is the longitudinal car: the scenario's vehicle_model is "
                           f"{model.config['scenario']['vehicle_model']!r}", key="scenario.vehicle_model",
                           allowed="longitudinal (or use role 'vehicle')").located(*sc.locate("scenario.vehicle_model"))
-    return model.assembly.by_name[model.roles[key]]
+    sub = model.assembly.by_name[model.roles[key]]
+    return (sub, model) if with_model else sub
 
 
 def default_experiment(cfg: dict) -> tuple[float, float]:
     """(stop time, communication step) [s] of an FMU's ``DefaultExperiment``: the
-    scenario's ``t_end_s`` and its weak-coupling macro step ``coupling.macro_step_s``."""
-    res = cfg["resolved"]
-    return float(res["scenario"]["t_end_s"]), float(res["coupling"]["macro_step_s"])
+    scenario's run length (``t_end_s``, or the cycle's duration) and its weak-coupling
+    macro step ``coupling.macro_step_s`` (its default for a tight scenario)."""
+    return float(cfg["experiment"]["stop_time_s"]), float(cfg["experiment"]["step_s"])
 
 
 class EvcosimSlaveMixin:
