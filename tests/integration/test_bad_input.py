@@ -11,6 +11,7 @@ from evcosim.cli import main
 from evcosim.errors import ConfigError
 from evcosim.results.writer import read_result
 from evcosim.simulate import simulate
+from _connection import native_connection_file
 
 
 def _refused(args, capsys, *names, absent=()):
@@ -103,24 +104,7 @@ def test_params_unknown_section_and_allowed_values(capsys):
     assert "allowed: float in [1e-14, 0.1]" in out and "'cvode-bdf'" in out and "int in [1, inf)" in out
 
 
-CONNECTION = '''connections = ["vehicle.omega_axle -> powertrain.omega_axle", "powertrain.T_axle -> vehicle.T_axle",
-  "powertrain.T_brake_front -> vehicle.T_brake_front", "powertrain.T_brake_rear -> vehicle.T_brake_rear",
-  "driver.gas -> powertrain.gas", "driver.brake -> powertrain.brake"]
-
-[cosim]
-scheme = "jacobi"
-step_s = 0.01
-t_end_s = 0.05
-
-[units.powertrain]
-native = "powertrain"
-
-[units.vehicle]
-native = "vehicle"
-
-[units.driver]
-native = "driver"
-'''
+CONNECTION = native_connection_file('scheme = "jacobi"\nstep_s = 0.01\nt_end_s = 0.05')
 
 
 # (edit of the connection file, what the message must name, line, what it must not name)

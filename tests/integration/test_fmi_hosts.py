@@ -20,6 +20,7 @@ pytest.importorskip("pythonfmu")
 from evcosim.cli import main
 from evcosim.fmi.cosim import cosimulate, native_unit, run_connection_file
 from evcosim.fmi.export import build_fmu
+from _connection import native_connection_file
 
 HERE = Path(__file__).resolve().parent
 CONNECTIONS = [("vehicle.omega_axle", "powertrain.omega_axle"), ("powertrain.T_axle", "vehicle.T_axle"),
@@ -217,26 +218,7 @@ def test_libcosim_runs_the_fmus_as_the_project_master_does(fmus):
 
 
 # --- connection-file key -------------------------------------------------------------
-CONN_TEXT = '''connections = ["vehicle.omega_axle -> powertrain.omega_axle", "powertrain.T_axle -> vehicle.T_axle",
-  "powertrain.T_brake_front -> vehicle.T_brake_front", "powertrain.T_brake_rear -> vehicle.T_brake_rear",
-  "driver.gas -> powertrain.gas", "driver.brake -> powertrain.brake"]
-
-[cosim]
-scheme = "jacobi"
-order = 0
-step_s = 0.0078125
-t_end_s = 1.5
-scenario = "pedal-cycle"
-
-[units.powertrain]
-native = "powertrain"
-
-[units.vehicle]
-native = "vehicle"
-
-[units.driver]
-native = "driver"
-'''
+CONN_TEXT = native_connection_file('scheme = "jacobi"\norder = 0\nstep_s = 0.0078125\nt_end_s = 1.5\nscenario = "pedal-cycle"')
 
 
 def test_connection_file_refresh_feedthrough(tmp_path, capsys):

@@ -8,6 +8,7 @@ import pytest
 from evcosim.cli import main
 from evcosim.errors import ConfigError
 from evcosim.fmi.cosim import cosimulate, native_unit
+from _connection import native_connection_file
 
 CONNECTIONS = [("vehicle.omega_axle", "powertrain.omega_axle"), ("powertrain.T_axle", "vehicle.T_axle"),
                ("powertrain.T_brake_front", "vehicle.T_brake_front"),
@@ -58,24 +59,7 @@ def test_master_approaches_the_tight_run():
     (lambda s: s.replace('t_end_s = 0.05', 't_end_s = 0.05\nrtol = "tight"'), "cosim.rtol: got 'tight'"),
 ])
 def test_connection_file_errors_name_the_key(tmp_path, capsys, edit, message):
-    text = '''connections = ["vehicle.omega_axle -> powertrain.omega_axle", "powertrain.T_axle -> vehicle.T_axle",
-  "powertrain.T_brake_front -> vehicle.T_brake_front", "powertrain.T_brake_rear -> vehicle.T_brake_rear",
-  "driver.gas -> powertrain.gas", "driver.brake -> powertrain.brake"]
-
-[cosim]
-scheme = "jacobi"
-step_s = 0.01
-t_end_s = 0.05
-
-[units.powertrain]
-native = "powertrain"
-
-[units.vehicle]
-native = "vehicle"
-
-[units.driver]
-native = "driver"
-'''
+    text = native_connection_file('scheme = "jacobi"\nstep_s = 0.01\nt_end_s = 0.05')
     good = tmp_path / "good.toml"
     good.write_text(text)
     assert main(["cosim", str(good), "--out", str(tmp_path / "r.csv"), "--quiet"]) == 0

@@ -12,6 +12,7 @@ from evcosim.cycles import BUILT_IN, ROWS_BEYOND, load_cycle
 from evcosim.drivers import cycle_tracker
 from evcosim.errors import ConfigError
 from evcosim.scenarios.build import build_model
+from _connection import native_connection_file
 
 
 def _run(args, capsys):
@@ -146,24 +147,7 @@ def test_a_weak_run_too_long_for_its_limits_is_refused_before_it_starts(tmp_path
 
 def test_a_connection_file_with_a_tiny_step_is_refused_before_it_starts(tmp_path, capsys):
     conn = tmp_path / "c.toml"
-    conn.write_text('''
-connections = ["vehicle.omega_axle -> powertrain.omega_axle", "powertrain.T_axle -> vehicle.T_axle",
-  "powertrain.T_brake_front -> vehicle.T_brake_front", "powertrain.T_brake_rear -> vehicle.T_brake_rear",
-  "driver.gas -> powertrain.gas", "driver.brake -> powertrain.brake"]
-
-[cosim]
-step_s = 1e-9
-t_end_s = 0.5
-
-[units.powertrain]
-native = "powertrain"
-
-[units.vehicle]
-native = "car"
-
-[units.driver]
-native = "driver"
-''')
+    conn.write_text('\n' + native_connection_file('step_s = 1e-9\nt_end_s = 0.5', vehicle='car'))
     code, out, err = _run(["cosim", str(conn)], capsys)
     assert code == 2 and "Traceback" not in err
     assert str(conn) in err and "cosim.max_steps" in err and "5e+08 communication steps" in err

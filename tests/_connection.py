@@ -1,0 +1,12 @@
+"""A connection file of a scenario's three native units (powertrain, vehicle, driver)."""
+
+CONNECTIONS = '''connections = ["vehicle.omega_axle -> powertrain.omega_axle", "powertrain.T_axle -> vehicle.T_axle",
+  "powertrain.T_brake_front -> vehicle.T_brake_front", "powertrain.T_brake_rear -> vehicle.T_brake_rear",
+  "driver.gas -> powertrain.gas", "driver.brake -> powertrain.brake"]'''
+
+
+def native_connection_file(cosim: str, vehicle: str = "vehicle") -> str:
+    """TOML text: the six connections, a ``[cosim]`` table of the lines ``cosim``, and
+    the three units as native units (the vehicle unit of role ``vehicle``)."""
+    return (f'{CONNECTIONS}\n\n[cosim]\n{cosim}\n\n[units.powertrain]\nnative = "powertrain"\n\n'
+            f'[units.vehicle]\nnative = "{vehicle}"\n\n[units.driver]\nnative = "driver"\n')
