@@ -1,4 +1,4 @@
-"""Command line: ``evcosim run | plot | study | list | show | params | fmu-export | cosim``.
+"""Command line: ``evcosim run | plot | study | list | show | params | fmu-export | cosim | tyre``.
 
 Bad input prints one line naming the key, file and line and what is allowed, and
 exits 2; a run that ends on a physical limit or a solver failure writes its
@@ -219,6 +219,8 @@ def parser() -> argparse.ArgumentParser:
     pa.set_defaults(func=cmd_params)
     from .fmi.cli import add_commands as add_fmi_commands
     add_fmi_commands(sub)
+    from .vehicle.tyre.cli import add_commands as add_tyre_commands
+    add_tyre_commands(sub)
     return ap
 
 

@@ -1,0 +1,24 @@
+"""Magic Formula tyres read from TYDEX ``.tir`` files.
+
+Layers: :mod:`~evcosim.vehicle.tyre.tir` reads a property file into frozen SI data
+(:class:`~evcosim.vehicle.tyre.tir.TyreData`) and ships the two reference sets;
+:mod:`~evcosim.vehicle.tyre.mf` turns it into a flat coefficient array and
+evaluates the steady-state forces and moments as compiled functions;
+:mod:`~evcosim.vehicle.tyre.transient` gives the relaxation-length slip states.
+
+Typical use::
+
+    from evcosim.vehicle.tyre import shipped_tyre, coefficient_array, forces
+    p = coefficient_array(shipped_tyre("205/60R15"), side="right")
+    fx, fy, mz = forces(p, 0.05, 0.02, 4000.0, 0.0, 1.0, 1.0)
+"""
+
+from .mf import (coefficient_array, combined_weights, forces, fx_pure, fy_pure, mirrored, mz_pure,
+                 offset_fade, overturning_moment, rolling_moment, slip_stiffnesses)
+from .tir import DEFAULT_TYRE, SHIPPED, TyreData, borrow_blocks, load_tyre, read_tir, shipped_tyre
+from .transient import effective_slips, low_speed_damping, relaxation_lengths, slip_rates
+
+__all__ = ["DEFAULT_TYRE", "SHIPPED", "TyreData", "borrow_blocks", "coefficient_array", "combined_weights",
+           "effective_slips", "forces", "fx_pure", "fy_pure", "load_tyre", "low_speed_damping", "mirrored",
+           "mz_pure", "offset_fade", "overturning_moment", "read_tir", "relaxation_lengths", "rolling_moment",
+           "shipped_tyre", "slip_rates", "slip_stiffnesses"]
