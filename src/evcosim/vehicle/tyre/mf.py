@@ -134,6 +134,12 @@ def _shape(B, C, E, x):
 
 
 @njit(cache=True)
+def _cos_atan(x):
+    """cos(atan(x)) without the two transcendental calls."""
+    return 1.0 / math.sqrt(1.0 + x * x)
+
+
+@njit(cache=True)
 def _lam_prime(lam):
     """The MF's degressive friction scaling lambda' (A_mu = 10, eq. 4.E8)."""
     return 10.0 * lam / (1.0 + 9.0 * lam)
@@ -240,13 +246,13 @@ def _aligning(p, alpha, fz, gamma, mu, fade, by, cy, shy, svy, kyae):
 
 
 @njit(cache=True)
-def _trail(bt, ct, dt, et, a, alpha):
-    return dt * math.cos(_shape(bt, ct, et, a)) * math.cos(alpha)
+def _trail(bt, ct, dt, et, a, cos_alpha):
+    return dt * math.cos(_shape(bt, ct, et, a)) * cos_alpha
 
 
 @njit(cache=True)
-def _residual(br, dr, a, alpha):
-    return dr * math.cos(math.atan(br * a)) * math.cos(alpha)
+def _residual(br, dr, a, cos_alpha):
+    return dr * _cos_atan(br * a) * cos_alpha
 
 
 # ------------------------------------------------------------- public: pure
@@ -275,7 +281,8 @@ def mz_pure(p, alpha, fz, gamma):
         return 0.0
     fy0, kya, muy, by, cy, shy, svy, kyae = _lateral(p, alpha, fz, gamma, 1.0, 1.0)
     bt, ct, dt, et, at, br, dr, ar = _aligning(p, alpha, fz, gamma, 1.0, 1.0, by, cy, shy, svy, kyae)
-    return -_trail(bt, ct, dt, et, at, alpha) * fy0 + _residual(br, dr, ar, alpha)
+    ca = math.cos(alpha)
+    return -_trail(bt, ct, dt, et, at, ca) * fy0 + _residual(br, dr, ar, ca)
 
 
 @njit(cache=True)
@@ -299,12 +306,12 @@ def _weights(p, kappa, alpha, fz, gamma):
     gy = gamma if v61 else gamma * p[LGAY]
     # Fx reduced by the slip angle (4.E50-4.E57)
     exa = min(p[REX1] + p[REX2] * dfz, 1.0)
-    bxa = (p[RBX1] + p[RBX3] * gx * gx) * math.cos(math.atan(p[RBX2] * kappa)) * p[LXAL]
+    bxa = (p[RBX1] + p[RBX3] * gx * gx) * _cos_atan(p[RBX2] * kappa) * p[LXAL]
     gxa = math.cos(_shape(bxa, p[RCX1], exa, alpha + p[RHX1])) / math.cos(_shape(bxa, p[RCX1], exa, p[RHX1]))
     # Fy reduced by the slip ratio (4.E58-4.E67)
     eyk = min(p[REY1] + p[REY2] * dfz, 1.0)
     shyk = p[RHY1] + p[RHY2] * dfz
-    byk = (p[RBY1] + p[RBY4] * gy * gy) * math.cos(math.atan(p[RBY2] * (alpha - p[RBY3]))) * p[LYKA]
+    byk = (p[RBY1] + p[RBY4] * gy * gy) * _cos_atan(p[RBY2] * (alpha - p[RBY3])) * p[LYKA]
     gyk = math.cos(_shape(byk, p[RCY1], eyk, kappa + shyk)) / math.cos(_shape(byk, p[RCY1], eyk, shyk))
     return gxa, gyk, dfz, gy
 
@@ -329,7 +336,7 @@ def forces(p, kappa, alpha, fz, gamma, mu, fade):
     fy0, kya, muy, by, cy, shy, svy, kyae = _lateral(p, alpha, fz, gamma, mu, fade)
     gxa, gyk, dfz, gy = _weights(p, kappa, alpha, fz, gamma)
     fx = gxa * fx0
-    dvyk = muy * fz * (p[RVY1] + p[RVY2] * dfz + p[RVY3] * gy) * math.cos(math.atan(p[RVY4] * alpha))
+    dvyk = muy * fz * (p[RVY1] + p[RVY2] * dfz + p[RVY3] * gy) * _cos_atan(p[RVY4] * alpha)
     svyk = dvyk * math.sin(p[RVY5] * math.atan(p[RVY6] * kappa)) * p[LVYKA]
     fy = gyk * fy0 + svyk
     bt, ct, dt, et, at, br, dr, ar = _aligning(p, alpha, fz, gamma, mu, fade, by, cy, shy, svy, kyae)
@@ -339,7 +346,8 @@ def forces(p, kappa, alpha, fz, gamma, mu, fade):
     fz0 = p[LFZO] * p[FNOMIN]
     g = gamma if p[VERSION] > 56.0 else gamma * p[LGAZ]
     s = p[R0] * (p[SSZ1] + p[SSZ2] * fy / fz0 + (p[SSZ3] + p[SSZ4] * dfz) * g) * p[LS]
-    mz = -_trail(bt, ct, dt, et, at_eq, alpha) * (fy - svyk) + _residual(br, dr, ar_eq, alpha) + s * fx
+    ca = math.cos(alpha)
+    mz = -_trail(bt, ct, dt, et, at_eq, ca) * (fy - svyk) + _residual(br, dr, ar_eq, ca) + s * fx
     return fx, fy, mz
 
 
