@@ -205,6 +205,7 @@ class TyreData:
 
     @property
     def unloaded_radius_m(self) -> float:
+        """UNLOADED_RADIUS R0 [m]."""
         return self.values["UNLOADED_RADIUS"]
 
     @property
