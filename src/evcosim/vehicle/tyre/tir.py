@@ -105,7 +105,7 @@ SECTIONS: dict[str, dict[str, Key]] = {
     "MODEL": {**_keys("PROPERTY_FILE_FORMAT TYRESIDE MESSAGES CONTACT_MODEL", kind="str"),
               **_keys("FITTYP USE_MODE N_TIRE_STATES USER_SUB_ID", kind="int"),
               **_keys("VXLOW LONGVL", unit="m/s"),
-              **_keys("HMAX_LOCAL TIME_SWITCH_INTEG", unit="")},
+              **_keys("HMAX_LOCAL TIME_SWITCH_INTEG MFSAFE1 MFSAFE2 MFSAFE3", unit="")},
     "DIMENSION": {"UNLOADED_RADIUS": Key("m", required=True), **_keys("WIDTH RIM_RADIUS RIM_WIDTH", unit="m"),
                   **_keys("ASPECT_RATIO")},
     "OPERATING_CONDITIONS": _keys("INFLPRES NOMPRES", unit="Pa"),
@@ -121,9 +121,10 @@ SECTIONS: dict[str, dict[str, Key]] = {
     "LONG_SLIP_RANGE": _keys("KPUMIN KPUMAX"),
     "SLIP_ANGLE_RANGE": _keys("ALPMIN ALPMAX", unit="rad"),
     "INCLINATION_ANGLE_RANGE": _keys("CAMMIN CAMMAX", unit="rad"),
-    "SCALING_COEFFICIENTS": {**_keys(SCALING_USED), **_keys("LGYR LMP LCZ LKXC"),
-                             # speed dependence of friction: not modelled
-                             "LMUV": Key(neutral=0.0)},
+    "SCALING_COEFFICIENTS": {**_keys(SCALING_USED), "LCZ": Key(),
+                             # speed dependence of friction, gyroscopic and parking torque,
+                             # camber in Fx: not modelled
+                             "LMUV": Key(neutral=0.0), **_keys("LGYR LMP LKXC", neutral=1.0)},
     "LONGITUDINAL_COEFFICIENTS": _keys(
         "PCX1 PDX1 PKX1", required=True) | _keys(
         "PDX2 PDX3 PEX1 PEX2 PEX3 PEX4 PKX2 PKX3 PHX1 PHX2 PVX1 PVX2 PPX1 PPX2 PPX3 PPX4 "
@@ -448,7 +449,7 @@ def tir_from_text(text: str, source: str) -> TyreData:
                     comments=tuple(comments))
 
 
-_POSITIVE = ("UNLOADED_RADIUS", "FNOMIN", "LFZO", "PCX1", "PCY1", "QCZ1", "NOMPRES", "LONGVL", "VXLOW")
+_POSITIVE = ("UNLOADED_RADIUS", "FNOMIN", "LFZO", "PCX1", "PCY1", "QCZ1", "NOMPRES", "INFLPRES", "LONGVL", "VXLOW")
 
 
 def _check_physical(values, lines, source) -> None:
