@@ -18,7 +18,8 @@ from .results.record import Result, build_columns, summarise
 from .scenarios.build import Model, build_model, refuse_unused
 from .scenarios.loader import SOLVER, Scenario
 from .solvers.base import SolverOptions
-from .solvers.registry import check_name, get_solver
+from .coupling.registry import COUPLINGS
+from .solvers.registry import check_name
 
 AUDIT_WARNING = 1e-3   # relative energy-audit residual above which a run is flagged
 #: keyword solver options of :func:`simulate` -> their [solver] keys (checked by the same schema)
@@ -114,14 +115,9 @@ def run_model(model: Model, *, method: str | None = None, options: SolverOptions
     watch = CompileWatch(f"the model and the {'weak-coupling master and ' if weak else ''}integrator {method}",
                          notify, bar.restart if bar is not None else None)
     t0 = time.perf_counter()
-    coupling = None
     with watch.listener():
         try:
-            if weak:
-                from .coupling.weak.scenario import run_weak
-                sol, coupling, _ = run_weak(model, method, options)
-            else:
-                sol = get_solver(method).solve(model.assembly.problem(), model.t_eval, options)
+            sol, coupling = COUPLINGS[model.config["scenario"]["coupling"]](model, method, options)
         except ConfigError as exc:
             # a setting refused while running (the integrator's, the master's cross-checks)
             # is placed where it was set

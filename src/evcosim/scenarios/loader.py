@@ -18,6 +18,7 @@ import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from ..coupling.registry import COUPLINGS
 from ..errors import ConfigError
 from ..params import Param, Schema
 from ..textfile import read_text
@@ -45,7 +46,7 @@ SCENARIO = Schema("scenario", [
           choices=("longitudinal", "bench")),
     Param("driver", "pedals", "-", "driver subsystem", kind="str", choices=("pedals", "cycle")),
     Param("coupling", "tight", "-", "coupling method: one integrator (tight) or co-simulation of "
-          "the powertrain and vehicle units (weak, see [coupling])", kind="str", choices=("tight", "weak")),
+          "the powertrain and vehicle units (weak, see [coupling])", kind="str", choices=tuple(COUPLINGS)),
     Param("t_end_s", 0.0, "s", "end time; 0 means the cycle's duration (driver = cycle)", lo=0.0),
     Param("output_step_s", 0.01, "s", "spacing of the output time series", lo=0.0, lo_open=True),
 ], doc="what to simulate")
