@@ -230,3 +230,11 @@ def test_cli_reports_bad_tir_in_one_line_exit_2(tmp_path):
                        capture_output=True, text=True, env=env, timeout=300)
     assert r.returncode == 0, r.stderr
     assert "combined slip coefficients borrowed from tyre:205/60R15" in r.stdout
+
+
+def test_a_name_that_is_neither_shipped_nor_a_file_lists_the_sets(tmp_path):
+    from evcosim.vehicle.tyre.tir import load_tyre
+    for spec, borrow in ((str(tmp_path / "nope.tir"), None), ("205/60R15", "nope")):
+        with pytest.raises(ConfigError) as exc:
+            load_tyre(spec, borrow)
+        assert "no shipped tyre and no file named" in str(exc.value) and "205/60R15, 245/40R18" in str(exc.value)

@@ -518,6 +518,9 @@ def shipped_tyre(name: str = DEFAULT_TYRE, borrow: bool = True) -> TyreData:
 def load_tyre(spec: str, borrow_from: str | None = None) -> TyreData:
     """A shipped set by name, or a ``.tir`` file by path; ``borrow_from`` (a name or
     path) lends the blocks the file lacks."""
+    if spec not in SHIPPED and not Path(spec).is_file():
+        raise ConfigError(f"no shipped tyre and no file named {spec!r}", key="tyre",
+                          allowed=f"{', '.join(SHIPPED)} or a .tir file path")
     tyre = shipped_tyre(spec) if spec in SHIPPED else read_tir(spec)
     if borrow_from is not None:
         tyre = borrow_blocks(tyre, load_tyre(borrow_from))
