@@ -1,4 +1,4 @@
-"""Command line: ``evcosim run | plot | study | list | show | params | fmu-export | cosim | tyre``.
+"""Command line: ``evcosim run | plot | study | list | show | params | fmu-export | cosim | tyre | car-curves``.
 
 Bad input prints one line naming the key, file and line and what is allowed, and
 exits 2; a run that ends on a physical limit or a solver failure writes its
@@ -130,6 +130,10 @@ def cmd_list(args) -> int:
 def cmd_show(args) -> int:
     from .scenarios.loader import built_in_names, built_in_path
     from .errors import ConfigError
+    if args.scenario.startswith("car:"):
+        from .vehicle.car3d.data import built_in_car_path
+        sys.stdout.write(built_in_car_path(args.scenario).read_text())
+        return 0
     if args.scenario not in built_in_names():
         raise ConfigError(f"no built-in scenario {args.scenario!r}", allowed=", ".join(built_in_names()))
     sys.stdout.write(built_in_path(args.scenario).read_text())
@@ -211,7 +215,7 @@ def parser() -> argparse.ArgumentParser:
     st.add_argument("--out", help="folder for study.md and work_precision.png")
     st.set_defaults(func=cmd_study)
     sub.add_parser("list", help="built-in scenarios, solvers and cycles").set_defaults(func=cmd_list)
-    s = sub.add_parser("show", help="print a built-in scenario file (to copy and edit)")
+    s = sub.add_parser("show", help="print a built-in scenario file, or car:NAME a built-in car file (to copy and edit)")
     s.add_argument("scenario")
     s.set_defaults(func=cmd_show)
     pa = sub.add_parser("params", help="every parameter with unit, default, meaning and allowed values")
@@ -221,6 +225,8 @@ def parser() -> argparse.ArgumentParser:
     add_fmi_commands(sub)
     from .vehicle.tyre.cli import add_commands as add_tyre_commands
     add_tyre_commands(sub)
+    from .vehicle.car3d.cli import add_commands as add_car_commands
+    add_car_commands(sub)
     return ap
 
 
