@@ -184,7 +184,9 @@ def _line(mapping, key=None):
     return kl.get(key) if key in kl else getattr(mapping, "line", None)
 
 
-def _validate(d, schema, path, source) -> dict:
+def _validate(d, schema, path, source, header=None) -> dict:
+    """``d`` checked against ``schema``; ``header`` is the line of the key that opens
+    the section (missing keys are reported there)."""
     from .template import SUSPENSIONS
     if not isinstance(d, dict):
         raise ConfigError(f"expected a section (a mapping of keys), got {d!r}", key=path or None,
@@ -206,7 +208,7 @@ def _validate(d, schema, path, source) -> dict:
     for k, spec in schema.items():
         key = f"{where}{k}"
         if k not in d:
-            raise ConfigError("missing key", key=key, source=source, line=_line(d),
+            raise ConfigError("missing key", key=key, source=source, line=header or _line(d),
                               allowed=", ".join(schema))
         if spec is None:
             out[k] = d[k]
@@ -214,7 +216,7 @@ def _validate(d, schema, path, source) -> dict:
             if not isinstance(d[k], dict):
                 raise ConfigError(f"expected a section (a mapping of keys), got {d[k]!r}", key=key,
                                   source=source, line=_line(d, k), allowed="a mapping")
-            out[k] = _validate(d[k], spec, key, source)
+            out[k] = _validate(d[k], spec, key, source, _line(d, k))
         else:
             try:
                 out[k] = spec(d[k])
