@@ -16,7 +16,10 @@ def cmd_car_curves(args) -> int:
         raise ConfigError(f"got {args.travel_mm!r}", key="--travel-mm", allowed="a number > 0")
     if args.points < 3 or args.points % 2 == 0:
         raise ConfigError(f"got {args.points!r}", key="--points", allowed="an odd integer >= 3")
+    from ...multibody import MultibodySystem
+    from .template import car_model, layout
     car = load_car(args.car)
+    print(layout(MultibodySystem(car_model(car))))
     c = sweep(car, travel_m=args.travel_mm * 1e-3, points=args.points, rack_points=args.points)
     print(format_curves(c))
     if args.plot:

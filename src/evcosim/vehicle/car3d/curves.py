@@ -183,7 +183,7 @@ def format_curves(c: Curves) -> str:
     for i, r in enumerate(c.rack):
         L.append(f"  {r * 1e3:9.1f} {d(c.steer['fl'][i]):12.4f} {d(c.steer['fr'][i]):12.4f}")
     g = c.gains
-    L.append("gains at the design position")
+    L.append("gains at the design position (slopes over the sweep points either side of it)")
     for axle, (l, _) in AXLES.items():
         L.append(f"  {axle}: camber {d(g[f'camber_gain_{l}_rad_per_m']) * 0.01:+.4f} deg per 10 mm bump, "
                  f"toe {d(g[f'toe_gain_{l}_rad_per_m']) * 0.01:+.4f} deg per 10 mm bump")
