@@ -255,6 +255,15 @@ def test_bad_car_files_get_one_line_naming_file_line_and_key(tmp_path, capsys, e
     assert err.count("\n") == 1 and "Traceback" not in err and key in err
 
 
+def test_hardpoints_that_make_no_mechanism(tmp_path):
+    text = _edit(built_in_car_path("sedan").read_text(), "    upper_arm_back: [-0.2500, 0.5100, 0.1100]",
+                 "    upper_arm_back: [-0.1000, 0.4700, 0.1050]")
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(text)
+    with pytest.raises(ConfigError, match=rf"^{bad}: .*upper_arm_front and upper_arm_back coincide"):
+        car_model(load_car(bad))
+
+
 def test_not_yaml_and_unknown_car():
     with pytest.raises(ConfigError, match=r"^x\.yaml:2: not valid YAML"):
         car_from_text("a: [1,\nb: }", "x.yaml")

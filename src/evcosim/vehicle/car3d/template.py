@@ -37,7 +37,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ...multibody import Body, Cut, Driven, Joint, JointForce, Model, Spring, Wrench
+from ...errors import ConfigError
+from ...multibody import Body, Cut, Driven, Joint, JointForce, Model, MultibodyError, Spring, Wrench
 
 CORNERS = (("fl", "front_suspension", 1.0), ("fr", "front_suspension", -1.0),
            ("rl", "rear_suspension", 1.0), ("rr", "rear_suspension", -1.0))
@@ -48,7 +49,10 @@ MIRROR = np.array([1.0, -1.0, 1.0])
 
 def _unit(v) -> tuple:
     v = np.asarray(v, float)
-    return tuple(v / np.linalg.norm(v))
+    n = np.linalg.norm(v)
+    if n == 0.0:
+        raise MultibodyError(f"zero-length axis {v.tolist()} (two hardpoints coincide)")
+    return tuple(v / n)
 
 
 def _inertia_side(J, s):
@@ -113,6 +117,8 @@ class Suspension:
     def arm_joint(self, p: _Parts, part, front, back):
         """``part`` on a revolute joint to the chassis about the axis back -> front."""
         a = np.subtract(self.sec["hardpoints_m"][front], self.sec["hardpoints_m"][back])
+        if not np.any(a):
+            raise MultibodyError(f"hardpoints {front} and {back} coincide: no axis for the {part} ({self.tag})")
         p.joints.append(Joint(self.name(part), "revolute", "chassis", self.name(part),
                               point=self.pt(back), child_point=self.pt(back), axis=self.axis(a)))
 
@@ -259,6 +265,14 @@ def car_model(car, rack: Driven | str | None = "hold", name: str | None = None) 
 
     ``rack``: see :func:`rack_drive`. Independent coordinates preferred: the chassis's
     six, each corner's travel-arm angle and wheel spin (and the rack when it is free)."""
+    try:
+        return _car_model(car, rack, name)
+    except MultibodyError as e:
+        # hardpoints that cannot make a mechanism (coincident pivots, parallel axes)
+        raise ConfigError(f"the car's multibody model cannot be built: {e}", source=car.source) from None
+
+
+def _car_model(car, rack, name) -> Model:
     c = car.data
     p = _Parts()
     ch = c["chassis"]
