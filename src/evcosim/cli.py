@@ -124,6 +124,8 @@ def cmd_list(args) -> int:
         print(f"  {n:<16} {'stiff' if getattr(cls, 'stiff', False) else 'non-stiff'}"
               f"{', compiled loop' if getattr(cls, 'compiled', False) else ''}")
     print("cycles: " + ", ".join(BUILT_IN))
+    from .vehicle.car3d.data import built_in_cars
+    print("cars: " + ", ".join(f"car:{n}" for n in built_in_cars()))
     return 0
 
 

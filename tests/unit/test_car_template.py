@@ -215,6 +215,27 @@ def test_show_prints_the_car_and_a_copy_loads(tmp_path, capsys, car):
     assert load_car(path).data == car.data
 
 
+def test_stops_act_only_beyond_their_clearances(car):
+    stops = {f.name: f for f in car_model(car).forces}["stops_fl"]
+    st = car["front_suspension"]["stops"]
+    x, f = map(np.array, stops.force_table)
+    k, cb, cr = st["stiffness_N_per_m"], st["bump_clearance_m"], st["rebound_clearance_m"]
+    # the engine extrapolates the end slopes; inside the table it is linear interpolation
+    d = np.array([-cb - 0.005, -cb + 1e-3, 0.0, cr - 1e-3, cr + 0.005])
+    assert np.interp(d, x, f) == pytest.approx([-k * 0.005, 0, 0, 0, k * 0.005], abs=1e-9)
+    assert (f[1] - f[0]) / (x[1] - x[0]) == pytest.approx(k) and (f[-1] - f[-2]) / (x[-1] - x[-2]) == pytest.approx(k)
+    assert k == 2 * car["front_suspension"]["spring"]["stiffness_N_per_m"] and stops.free_length == pytest.approx(
+        car["front_suspension"]["spring"]["free_length_m"])
+
+
+def test_car_curves_command_prints_and_plots(tmp_path, capsys):
+    png = tmp_path / "curves.png"
+    assert cli.main(["car-curves", "sedan", "--points", "5", "--plot", str(png)]) == 0
+    out = capsys.readouterr().out
+    assert "37 relative coordinates, 14 independent velocities" in out and "camber" in out
+    assert png.stat().st_size > 10_000
+
+
 def _edit(text, old, new):
     assert old in text
     return text.replace(old, new, 1)
