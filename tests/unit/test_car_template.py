@@ -103,6 +103,45 @@ def test_front_camber_and_toe_match_an_independent_construction(curves, raw):
         assert toe == pytest.approx(curves.toe["fl"][i], abs=1e-9)
 
 
+def _rear_left_by_construction(raw, theta):
+    """(camber, toe-in, wheel travel) of the rear left multi-link corner for upper-arm
+    angle ``theta``: the upright pose (rotation vector, translation) solving the upper
+    ball joint on the rotated arm and the three rods (lateral, trailing and toe links
+    as fixed distances from their chassis points)."""
+    from scipy.spatial.transform import Rotation
+    rs = raw["rear_suspension"]
+    loc = np.array(rs["location_m"])
+    h = {k: loc + np.array(v) for k, v in rs["hardpoints_m"].items()}
+    ubj = h["upper_arm_back"] + _rot(h["upper_arm_front"] - h["upper_arm_back"], theta) @ (
+        h["upper_arm_upright"] - h["upper_arm_back"])
+    rods = [(h[c], h[u], np.linalg.norm(h[u] - h[c])) for c, u in (
+        ("lateral_chassis", "lateral_upright"), ("trailing_chassis", "trailing_upright"),
+        ("tierod_inner", "tierod_outer"))]
+    o = h["upper_arm_upright"]         # the upright turns about its upper ball joint
+
+    def pose(x):
+        R = Rotation.from_rotvec(x[:3]).as_matrix()
+        return R, lambda p: o + x[3:] + R @ (p - o)
+
+    def eqs(x):
+        R, move = pose(x)
+        return list(move(o) - ubj) + [np.linalg.norm(move(u) - c) - L for c, u, L in rods]
+
+    x = fsolve(eqs, np.zeros(6), xtol=1e-13)
+    assert np.abs(eqs(x)).max() < 1e-12
+    R, move = pose(x)
+    a = R[:, 1]
+    return np.arcsin(-a[2]), np.arctan2(a[0], a[1]), move(h["spindle"])[2] - h["spindle"][2]
+
+
+def test_rear_multi_link_matches_an_independent_construction(curves, raw):
+    for i, theta in enumerate(curves.arm_angle["rear"]):
+        camber, toe, travel = _rear_left_by_construction(raw, theta)
+        assert travel == pytest.approx(curves.travel["rear"][i], abs=1e-9)
+        assert camber == pytest.approx(curves.camber["rl"][i], abs=1e-9)
+        assert toe == pytest.approx(curves.toe["rl"][i], abs=1e-9)
+
+
 def test_double_wishbone_camber_gain_in_bump_is_negative_and_toe_out(curves):
     bump = curves.travel["front"] > 0
     assert np.all(curves.camber["fl"][bump] < 0) and curves.gains["camber_gain_fl_rad_per_m"] < 0

@@ -62,13 +62,6 @@ def positive(v):
     return _number(v, positive=True)
 
 
-def share(v):
-    x = _number(v, lo=0.0)
-    if x > 1.0:
-        raise ValueError("a number in [0, 1]")
-    return x
-
-
 def vec3(v):
     if (not isinstance(v, list) or len(v) != 3
             or any(isinstance(x, bool) or not isinstance(x, (int, float)) or not np.isfinite(x) for x in v)):
