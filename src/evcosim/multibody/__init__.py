@@ -7,7 +7,8 @@ velocity transformation Z = T R_d R_z ż_i down to the independent velocities; t
 state is y = [z; ż_i] (García de Jalón, Hidalgo & Callejo 2011; Hidalgo & García de
 Jalón, J. Comput. Nonlinear Dynam. 10(3), 2015).
 
-* :mod:`.model` the description (bodies, joints, cuts, driven coordinates, forces),
+* :mod:`.model` the description (bodies, joints, cuts, couplings, driven coordinates,
+  forces),
   validation and YAML/JSON files;
 * :mod:`.compile` the description packed into flat tables (the parameter vector);
 * :mod:`.kinematics` compiled forward sweeps, constraints, Jacobian, R_z;
@@ -17,12 +18,13 @@ Jalón, J. Comput. Nonlinear Dynam. 10(3), 2015).
   reactions, the :class:`~evcosim.subsystem.Subsystem`;
 * :mod:`.report` the model summary;
 * :mod:`.examples` known-answer mechanisms (pendulums, top, four-bar, slider-crank,
-  free body, chassis on springs, a car-like rig).
+  free body, chassis on springs, a car-like rig, geared flywheels, a differential) and
+  a harmonic signal source with its derivatives.
 """
 
-from .model import (Body, Cut, Driven, Joint, JointForce, JointSpring, Model, MultibodyError,
+from .model import (Body, Coupling, Cut, Driven, Joint, JointForce, JointSpring, Model, MultibodyError,
                     Spring, UserForce, Wrench, load, save)
 from .system import MultibodySystem
 
-__all__ = ["Body", "Cut", "Driven", "Joint", "JointForce", "JointSpring", "Model",
+__all__ = ["Body", "Coupling", "Cut", "Driven", "Joint", "JointForce", "JointSpring", "Model",
            "MultibodyError", "MultibodySystem", "Spring", "UserForce", "Wrench", "load", "save"]

@@ -32,8 +32,12 @@ the module constants ``H_*``; every table is row-major with the widths ``*_W``:
 * CUT (n_cut, 24): type (0 spherical, 1 revolute, 2 distance), node a, node b, their
   lowest common ancestor, first row, point a, point b, axis a, axis b, two vectors
   normal to axis a (all in node frames), length;
-* DRV (n_drv, 5): coordinate, kind (0 constant, 1 table, 2 spline, 3 harmonic),
-  data offset, data length, row; DDATA the data;
+* CPL (n_cpl, 4): row, offset of the coordinate indices in CDATA, count, constant;
+  CDATA per coupling the coordinate indices then the coefficients;
+* DRV (n_drv, 5): coordinate, kind (0 constant, 1 table, 2 spline, 3 harmonic,
+  4 input), data offset, data length, row; DDATA the data (for an input-driven
+  coordinate the index of its value input; rate and acceleration follow);
+* DO (n_do,): the driven coordinates (DRV indices) whose drive force is an output;
 * SPR (n_spr, 16): node a, node b, point a, point b, k, c, free length, preload,
   force-table offset and length, damping-table offset and length; SDATA the tables;
 * JS (n_js, 4): coordinate, k, c, q_free; JF (n_jf, 2): coordinate, input index;
@@ -44,6 +48,9 @@ the module constants ``H_*``; every table is row-major with the widths ``*_W``:
   partition is re-chosen); ROWS (nm): constraint rows, the ND active ones first (the
   others were found redundant); UCONST (nu): constant inputs used by the input-free
   right-hand side :func:`~evcosim.multibody.dynamics.free_rhs` (standalone runs).
+
+Constraint rows: the cut equations, then the couplings (one row each), then the
+driven rows; NCUTROWS counts the rows that are not driven.
 
 The workspace (one float64 block, :func:`workspace_size` long) is laid out by the
 ``W_*`` offsets stored in the header as well.
@@ -66,15 +73,18 @@ _H = ["NN", "NZ", "NI", "NM", "ND", "NCUT", "NDRV", "NSPR", "NJS", "NJF", "NW", 
       "WSIZE", "W_R", "W_r", "W_U", "W_B", "W_Z", "W_E", "W_A", "W_zd", "W_zdd", "W_phi",
       "W_J", "W_bias", "W_phit", "W_LU", "W_piv", "W_Rz", "W_sv", "W_Sc", "W_Mb", "W_Qb",
       "W_MS", "W_PS", "W_Mz", "W_Qz", "W_W", "W_Mi", "W_Qi", "W_t1", "W_t2", "W_ext",
-      "W_T9", "W_lam"]
+      "W_T9", "W_lam",
+      # linear couplings of coordinates, driven-force outputs, the inputs in the workspace
+      "NCPL", "CPL", "CDATA", "NDO", "DO", "W_u"]
 for _i, _n in enumerate(_H):
     globals()["H_" + _n] = _i
 N_HEADER = len(_H)
 
 NODEI_W, NODEM_W, CUT_W, DRV_W, SPR_W, JS_W, JF_W, WR_W, BODY_W = 4, 13, 24, 5, 16, 4, 2, 6, 4
+CPL_W = 4
 REVOLUTE, PRISMATIC, FIXED = 0, 1, 2
 CUT_SPHERICAL, CUT_REVOLUTE, CUT_DISTANCE = 0, 1, 2
-DRV_CONSTANT, DRV_TABLE, DRV_SPLINE, DRV_HARMONIC = 0, 1, 2, 3
+DRV_CONSTANT, DRV_TABLE, DRV_SPLINE, DRV_HARMONIC, DRV_INPUT = 0, 1, 2, 3, 4
 OUT_PER_BODY = 18   # x y z, R (9, row-major), v (3), omega (3)
 
 _EYE = np.eye(3)
@@ -88,7 +98,8 @@ class CompiledModel:
     p : packed parameter vector (see module docstring); coordinates : names in z order;
     node_of_body : body name -> node index; child_point : body name -> (3,) offset;
     coord_joint : coordinate -> joint name; inputs, outputs : subsystem signal names;
-    rows : constraint row labels ("cut[i]" / "driven"); driven_coords : indices.
+    rows : constraint row labels ("cut[i]", coupling name, "driven[c]"); driven_coords :
+    indices of the driven coordinates.
     """
 
     model: Model
@@ -156,7 +167,9 @@ def _normals(u):
     return v1, np.cross(u, v1)
 
 
-def _driven_data(d):
+def _driven_data(d, input_index=-1):
+    if d.kind == "input":
+        return DRV_INPUT, np.array([float(input_index)])
     if d.kind == "constant":
         return DRV_CONSTANT, np.array([float(d.value)])
     if d.kind == "table":
@@ -256,19 +269,16 @@ def compile_model(model: Model, baumgarte_alpha: float = 0.0, work_state: bool =
         CUT[i, 23] = c.length
         rows += [f"{c.name}[{q}]" for q in range(c.n_eq)]
         row += c.n_eq
-    n_cut_rows = row
-    DRV = np.zeros((len(model.driven), DRV_W))
-    ddata = []
-    off = 0
-    for i, d in enumerate(model.driven):
-        kind, data = _driven_data(d)
-        DRV[i] = (cindex[d.coordinate], kind, off, len(d.t) if kind in (DRV_TABLE, DRV_SPLINE) else len(data), row)
-        ddata.append(data)
-        off += len(data)
-        rows.append(f"driven[{d.coordinate}]")
+    CPL = np.zeros((len(model.couplings), CPL_W))
+    cdata, coff = [], 0
+    for i, k in enumerate(model.couplings):
+        CPL[i] = (row, coff, len(k.coordinates), k.constant)
+        cdata.append(np.concatenate([[cindex[c] for c in k.coordinates], k.coefficients]))
+        coff += 2 * len(k.coordinates)
+        rows.append(k.name)
         row += 1
-    DDATA = np.concatenate(ddata) if ddata else np.zeros(0)
-
+    CDATA = np.concatenate(cdata) if cdata else np.zeros(0)
+    n_cut_rows = row
     springs = [f for f in model.forces if isinstance(f, Spring)]
     SPR = np.zeros((len(springs), SPR_W))
     sdata, soff = [], 0
@@ -293,6 +303,19 @@ def compile_model(model: Model, baumgarte_alpha: float = 0.0, work_state: bool =
         elif isinstance(f, Wrench):
             wr.append((node(f.body), *local(f.body, f.point), 0 if f.frame == "global" else 1, len(inputs)))
             inputs += list(f.inputs)
+    DRV = np.zeros((len(model.driven), DRV_W))
+    ddata = []
+    off = 0
+    for i, d in enumerate(model.driven):
+        kind, data = _driven_data(d, len(inputs))
+        inputs += list(d.inputs)
+        DRV[i] = (cindex[d.coordinate], kind, off, len(d.t) if kind in (DRV_TABLE, DRV_SPLINE) else len(data), row)
+        ddata.append(data)
+        off += len(data)
+        rows.append(f"driven[{d.coordinate}]")
+        row += 1
+    DDATA = np.concatenate(ddata) if ddata else np.zeros(0)
+    DO = np.array([i for i, d in enumerate(model.driven) if d.output_force], float)
     JF = np.array(jf, float).reshape(-1, JF_W)
     WR = np.array(wr, float).reshape(-1, WR_W)
     BODY = np.array([(node_of_body[b.name], *cp[b.name]) for b in model.bodies]).reshape(-1, BODY_W)
@@ -305,6 +328,7 @@ def compile_model(model: Model, baumgarte_alpha: float = 0.0, work_state: bool =
     for b in model.output_bodies:
         outputs += [f"{b}.{s}" for s in ("x", "y", "z", "R11", "R12", "R13", "R21", "R22", "R23",
                                          "R31", "R32", "R33", "vx", "vy", "vz", "wx", "wy", "wz")]
+    outputs += [f"drive[{model.driven[int(i)].coordinate}]" for i in DO]
     nm = row
     ni = max(nz - nm, 0)  # provisional: redundant rows found by the partition raise it
     PART = np.arange(nz, dtype=float)
@@ -313,7 +337,8 @@ def compile_model(model: Model, baumgarte_alpha: float = 0.0, work_state: bool =
     blocks = [("NODEI", NI), ("NODEA", NA), ("NODEO", NO), ("NODEQ", NQ), ("NODEM", NM),
               ("CUT", CUT), ("DRV", DRV), ("DDATA", DDATA), ("SPR", SPR), ("SDATA", SDATA),
               ("JS", JS), ("JF", JF), ("WR", WR), ("BODY", BODY), ("OB", OB), ("OC", OC),
-              ("PART", PART), ("ROWS", np.arange(nm, dtype=float)), ("UCONST", np.zeros(len(inputs)))]
+              ("PART", PART), ("ROWS", np.arange(nm, dtype=float)), ("UCONST", np.zeros(len(inputs))),
+              ("CPL", CPL), ("CDATA", CDATA), ("DO", DO)]
     parts, pos = [head], N_HEADER
     for name, arr in blocks:
         head[globals()["H_" + name]] = pos
@@ -324,7 +349,7 @@ def compile_model(model: Model, baumgarte_alpha: float = 0.0, work_state: bool =
                   NSPR=len(springs), NJS=len(js), NJF=len(jf), NW=len(wr), NU=len(inputs),
                   NB=len(model.bodies), NOB=len(OB), NOC=len(OC), NV=len(outputs),
                   ALPHA=baumgarte_alpha, NWORK=1 if work_state else 0, GX=model.gravity[0], GY=model.gravity[1],
-                  GZ=model.gravity[2], NCUTROWS=n_cut_rows)
+                  GZ=model.gravity[2], NCUTROWS=n_cut_rows, NCPL=len(model.couplings), NDO=len(DO))
     for k, v in counts.items():
         head[globals()["H_" + k]] = v
     # workspace layout (sized for any partition: ni <= nz)
@@ -336,7 +361,7 @@ def compile_model(model: Model, baumgarte_alpha: float = 0.0, work_state: bool =
              ("W_Rz", nz * ni), ("W_sv", nz), ("W_Sc", nz), ("W_Mb", nn * 36), ("W_Qb", nn * 6),
              ("W_MS", nn * 36), ("W_PS", nn * 6), ("W_Mz", nz * nz), ("W_Qz", nz),
              ("W_W", nz * ni), ("W_Mi", ni * ni), ("W_Qi", ni), ("W_t1", mx), ("W_t2", mx),
-             ("W_ext", nn * 6), ("W_T9", 18), ("W_lam", nm)]
+             ("W_ext", nn * 6), ("W_T9", 18), ("W_lam", nm), ("W_u", max(len(inputs), 1))]
     w = 0
     for name, n in sizes:
         head[globals()["H_" + name]] = w

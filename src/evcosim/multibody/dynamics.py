@@ -40,6 +40,10 @@ symmetric positive definite and solved by Cholesky. The products with :math:`R_z
 skip its zeros (:math:`R_z` of a car is mostly zeros: each corner's dependent
 coordinates depend on that corner's independent ones only).
 
+The generalised force that imposes a driven coordinate (its drive force) is minus the
+multiplier of its row: :math:`\Phi_{z_d}^T \lambda = (Q_z - M_z \ddot z)_d`, solved
+with the LU of :math:`\Phi_{z_d}` that the velocity transformation already made.
+
 One evaluation (:func:`rhs_kernel`): forward sweep of positions, constraint Jacobian
 and LU of :math:`\Phi_{z_d}`, :math:`R_z` and :math:`\dot z`, forward sweeps of
 twists and velocity terms, :math:`S_c`, body forces, backward accumulation,
@@ -57,7 +61,7 @@ import math
 import numpy as np
 from numba import njit
 
-from .compile import (BODY_W, H_ALPHA, H_BODY, H_GX, H_GY, H_GZ, H_JF, H_JS, H_NI, H_NJF, H_NJS,
+from .compile import (BODY_W, DRV_W, H_DO, H_DRV, H_NDO, H_W_lam, H_ALPHA, H_BODY, H_GX, H_GY, H_GZ, H_JF, H_JS, H_NI, H_NJF, H_NJS,
                       H_ND, H_NN, H_NOB, H_NOC, H_NODEI, H_NODEM, H_NSPR, H_NW, H_NWORK, H_NZ,
                       H_OB, H_OC, H_PART, H_ROWS, H_UCONST, H_NU, H_SDATA, H_SPR, H_W_B, H_W_E, H_W_LU, H_W_MS, H_W_Mb,
                       H_W_Mi, H_W_Mz, H_W_PS, H_W_Qb, H_W_Qi, H_W_Qz, H_W_R, H_W_Rz, H_W_Sc,
@@ -65,8 +69,8 @@ from .compile import (BODY_W, H_ALPHA, H_BODY, H_GX, H_GY, H_GZ, H_JF, H_JS, H_N
                       H_W_zd, H_W_zdd, H_WR, H_WSIZE, JF_W, JS_W, NODEI_W, NODEM_W, OUT_PER_BODY,
                       PRISMATIC, SPR_W, WR_W)
 from .kinematics import (_o, constraint_residual, factor_dependent, forward_positions,
-                         forward_velocities, kinematics, lu_solve, point_global, point_velocity,
-                         velocity_transform)
+                         forward_velocities, kinematics, load_inputs, lu_solve, lu_solve_transpose,
+                         point_global, point_velocity, velocity_transform)
 
 
 @njit(cache=True, inline="always")
@@ -426,6 +430,7 @@ def rhs_kernel(t, x, u, p, dx, ws, use_ext):
     nz, ni = _o(p, H_NZ), _o(p, H_NI)
     z = x[:nz]
     zdi = x[nz:nz + ni]
+    load_inputs(p, u, ws)
     kinematics(p, t, z, zdi, ws)
     pw = body_forces(p, t, u, ws, use_ext)
     pw += tree_equations(p, t, z, u, ws)
@@ -487,14 +492,29 @@ def derivatives(t, x, u, p, dx):
 @njit(cache=True)
 def outputs_kernel(t, x, u, p, v, ws):
     """Positions and speeds of the output coordinates, then per output body the origin
-    position (3), rotation matrix (9, row-major), origin velocity (3), angular velocity (3)."""
+    position (3), rotation matrix (9, row-major), origin velocity (3), angular velocity (3),
+    then the drive forces of the driven coordinates that report them [N or N m] (these
+    need the dynamics: one evaluation of the right-hand side)."""
     nz, ni = _o(p, H_NZ), _o(p, H_NI)
     z = x[:nz]
+    if _o(p, H_NDO) > 0:
+        dx = np.empty(x.size)
+        ok = rhs_kernel(t, x, u, p, dx, ws, False)
+        write_outputs(p, z, v, ws)
+        drive_forces(p, ws, v, ok)
+        return
+    load_inputs(p, u, ws)
     forward_positions(p, z, ws)
     factor_dependent(p, t, ws)
     velocity_transform(p, t, x[nz:nz + ni], ws)
+    forward_velocities(p, ws[_o(p, H_W_zd):], ws)
+    write_outputs(p, z, v, ws)
+
+
+@njit(cache=True)
+def write_outputs(p, z, v, ws):
+    """The coordinate and body outputs from the positions and twists in ``ws``."""
     zd = ws[_o(p, H_W_zd):]
-    forward_velocities(p, zd, ws)
     OC = p[_o(p, H_OC):]
     k = 0
     for i in range(_o(p, H_NOC)):
@@ -523,10 +543,57 @@ def outputs_kernel(t, x, u, p, v, ws):
 
 
 @njit(cache=True)
+def drive_forces(p, ws, v, ok):
+    """Drive forces -λ of the driven rows that report them, written at the end of the
+    outputs (after :func:`rhs_kernel`): λ solves Φ_zdᵀ λ = (Q_z - M_z z̈)_d with the LU
+    of Φ_zd already at hand, so they cost O(nd²) besides the dynamics."""
+    nz, nd = _o(p, H_NZ), _o(p, H_ND)
+    ndo = _o(p, H_NDO)
+    o = 2 * _o(p, H_NOC) + OUT_PER_BODY * _o(p, H_NOB)
+    if not ok:
+        for i in range(ndo):
+            v[o + i] = np.nan
+        return
+    full_accelerations(p, ws)
+    Mz = ws[_o(p, H_W_Mz):]
+    Qz = ws[_o(p, H_W_Qz):]
+    zdd = ws[_o(p, H_W_zdd):]
+    lam = ws[_o(p, H_W_lam):]
+    part = p[_o(p, H_PART):]
+    rows = p[_o(p, H_ROWS):]
+    for i in range(nd):
+        a = int(part[i])
+        s = Qz[a]
+        for b in range(nz):
+            s -= Mz[a * nz + b] * zdd[b]
+        lam[i] = s
+    lu_solve_transpose(ws[_o(p, H_W_LU):], nd, ws[_o(p, H_W_piv):], lam)
+    DO = p[_o(p, H_DO):]
+    D = p[_o(p, H_DRV):]
+    for i in range(ndo):
+        row = int(D[DRV_W * int(DO[i]) + 4])
+        f = np.nan
+        for k in range(nd):
+            if int(rows[k]) == row:
+                f = -lam[k]
+        v[o + i] = f
+
+
+@njit(cache=True)
 def outputs(t, x, u, p, v):
     """Subsystem outputs (see :func:`outputs_kernel`)."""
     ws = new_workspace(p)
     outputs_kernel(t, x, u, p, v, ws)
+
+
+@njit(cache=True)
+def outputs_derivatives(t, x, u, p, v, dx):
+    """Outputs and derivatives in one evaluation (the subsystem's combined function when
+    drive forces are outputs: they need the dynamics anyway)."""
+    ws = new_workspace(p)
+    ok = rhs_kernel(t, x, u, p, dx, ws, False)
+    write_outputs(p, x[:_o(p, H_NZ)], v, ws)
+    drive_forces(p, ws, v, ok)
 
 
 @njit(cache=True)

@@ -7,8 +7,9 @@ masses in kg, angles in rad. Frames: z up unless stated (gravity -9.81 m/s^2 alo
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 
-from .model import Body, Cut, Joint, JointForce, JointSpring, Model, Spring, Wrench
+from .model import Body, Coupling, Cut, Joint, JointForce, JointSpring, Model, Spring, Wrench
 
 G = 9.81
 
@@ -251,3 +252,64 @@ def car_rig(mass=1200.0, k=3.0e4, c=3.0e3) -> Model:
     return Model("car_rig", bodies=bodies, joints=joints, cuts=cuts, forces=forces,
                  output_bodies=("chassis",),
                  output_coordinates=tuple(f"wheel{i}" for i in range(4)))
+
+
+def _disc(J):
+    """Inertia (J/2, J/2, J) of a thin disc spinning about z [kg m^2]."""
+    return (0.5 * J, 0.5 * J, J)
+
+
+def geared_flywheels(J1=0.2, J2=0.05, ratio=3.0, w0=1.0) -> Model:
+    """Two flywheels on revolute joints about z, geared q2 = ratio q1 (coupling
+    ``gear``); the torque on the first is the input ``torque`` [N m]. Closed form:
+    q1'' = T / (J1 + ratio^2 J2)."""
+    return Model("geared_flywheels",
+                 bodies=[Body("wheel1", 1.0, inertia=_disc(J1)), Body("wheel2", 1.0, inertia=_disc(J2))],
+                 joints=[Joint("spin1", "revolute", "ground", "wheel1", q0=(0.0,), qd0=(w0,)),
+                         Joint("spin2", "revolute", "ground", "wheel2", point=(1.0, 0, 0))],
+                 couplings=[Coupling.gear("gear", "spin1", "spin2", ratio)],
+                 forces=[JointForce("torque", "spin1")], independent=("spin1",), gravity=(0, 0, -G))
+
+
+def open_differential(Jm=0.05, Jc=0.02, Jl=1.0, Jr=1.5, ratio=4.0) -> Model:
+    """A motor flywheel (``motor``) geared to a differential carrier (``carrier``,
+    q_carrier = q_motor / ratio) and two half-shaft wheels (``left``, ``right``) with
+    (q_l + q_r) / 2 = q_carrier: couplings ``final_drive`` and ``differential``. Inputs:
+    the motor torque ``motor_torque`` and the wheel load torques ``load_left``,
+    ``load_right`` [N m]. 2 dof."""
+    spins = [("motor", Jm, 0.0), ("carrier", Jc, 1.0), ("left", Jl, 2.0), ("right", Jr, 3.0)]
+    return Model("open_differential",
+                 bodies=[Body(n, 1.0, inertia=_disc(J)) for n, J, _ in spins],
+                 joints=[Joint(n, "revolute", "ground", n, point=(x, 0, 0)) for n, _, x in spins],
+                 couplings=[Coupling.gear("final_drive", "motor", "carrier", 1.0 / ratio),
+                            Coupling("differential", ("left", "right", "carrier"), (1.0, 1.0, -2.0))],
+                 forces=[JointForce("motor_torque", "motor"), JointForce("load_left", "left"),
+                         JointForce("load_right", "right")],
+                 independent=("motor", "left"), gravity=(0, 0, -G))
+
+
+@njit(cache=True)
+def harmonic_outputs(t, x, u, p, v):
+    """Per signal i: offset + amplitude sin(ω t + phase) and its first two derivatives,
+    from p = [offset, amplitude, ω, phase] per signal (the arithmetic of a harmonic
+    driven coordinate, so that both give the same numbers)."""
+    for i in range(p.size // 4):
+        d = p[4 * i:4 * i + 4]
+        ph = d[2] * t + d[3]
+        v[3 * i] = d[0] + d[1] * np.sin(ph)
+        v[3 * i + 1] = d[1] * d[2] * np.cos(ph)
+        v[3 * i + 2] = -d[1] * d[2] * d[2] * np.sin(ph)
+
+
+def harmonic_source(name: str, signal: str, offset=0.0, amplitude=1.0, frequency_hz=1.0, phase=0.0,
+                    unit: str = "rad"):
+    """A stateless subsystem with the outputs ``signal``, ``signal_rate`` and
+    ``signal_acc``: offset + amplitude sin(2 pi frequency_hz t + phase) and its
+    derivatives, the inputs of a coordinate driven by input ``signal``."""
+    from ..signals import no_derivatives
+    from ..subsystem import Subsystem
+    outs = (signal, f"{signal}_rate", f"{signal}_acc")
+    return Subsystem(name=name, states=(), inputs=(), outputs=outs,
+                     units=dict(zip(outs, (unit, f"{unit}/s", f"{unit}/s^2"))),
+                     params=np.array([offset, amplitude, 2 * np.pi * frequency_hz, phase], float),
+                     x0=np.zeros(0), derivatives=no_derivatives, outputs_fn=harmonic_outputs)

@@ -20,8 +20,12 @@ ancestor node j is u_j x (P - r_j) (revolute) or u_j (prismatic). Ancestors comm
 both ends of a cut are skipped: their columns are u_j x Φ, zero on the constraint
 manifold, and leaving them out keeps Φ_z block-sparse (the loops of one car corner
 do not see the chassis coordinates). The velocity-dependent term Φ̇_z ż is evaluated
-from the point accelerations at z̈ = 0. Driven (rheonomic) coordinates are the rows
-z_k - f(t) = 0, always among the dependent coordinates.
+from the point accelerations at z̈ = 0. Linear couplings of coordinates (gears,
+differentials) are the rows Σ c_i z_i - c_0 = 0: constant Jacobian entries c_i and a
+zero velocity-dependent term. Driven (rheonomic) coordinates are the rows
+z_k - f(t) = 0, always among the dependent coordinates; for an input-driven
+coordinate f, ḟ and f̈ are three subsystem inputs, which the right-hand side copies
+into the workspace (W_u) before the sweeps.
 
 With the partition z = [z_d; z_i] (dependent first, stored in the PART table) and
 the active constraint rows (the ROWS table: rows found redundant by the partition,
@@ -43,8 +47,8 @@ import math
 import numpy as np
 from numba import njit
 
-from .compile import (CUT_DISTANCE, CUT_REVOLUTE, CUT_W, DRV_CONSTANT, DRV_HARMONIC,
-                      DRV_TABLE, DRV_W, FIXED, H_CUT, H_DDATA, H_DRV, H_NCUT, H_NDRV,
+from .compile import (CPL_W, CUT_DISTANCE, CUT_REVOLUTE, CUT_W, DRV_CONSTANT, DRV_HARMONIC,
+                      DRV_INPUT, DRV_TABLE, DRV_W, H_CDATA, H_CPL, H_NCPL, H_W_u, FIXED, H_CUT, H_DDATA, H_DRV, H_NCUT, H_NDRV,
                       H_ND, H_NI, H_NM, H_NN, H_NODEA, H_NODEI, H_NODEO, H_NODEQ, H_NZ, H_PART, H_ROWS, H_W_B,
                       H_W_E, H_W_J, H_W_LU, H_W_R, H_W_Rz, H_W_U, H_W_Z, H_W_bias, H_W_phi,
                       H_W_phit, H_W_piv, H_W_r, H_W_sv, H_W_Sc, H_W_T9, H_W_t1, H_W_t2, H_W_zd,
@@ -253,13 +257,16 @@ def point_accel0(Z, E, node, P, v, out):
 
 # --- driven coordinates -------------------------------------------------------------------
 @njit(cache=True, inline="always")
-def driven_value(p, i, t):
-    """(f, ḟ, f̈) of driven coordinate i at time t."""
+def driven_value(p, i, t, ws):
+    """(f, ḟ, f̈) of driven coordinate i at time t (input-driven: from the inputs in W_u)."""
     D = p[_o(p, H_DRV) + DRV_W * i:]
     kind = int(D[1])
     off = _o(p, H_DDATA) + int(D[2])
     n = int(D[3])
     d = p[off:]
+    if kind == DRV_INPUT:
+        k = _o(p, H_W_u) + int(d[0])
+        return ws[k], ws[k + 1], ws[k + 2]
     if kind == DRV_CONSTANT:
         return d[0], 0.0, 0.0
     if kind == DRV_HARMONIC:
@@ -318,10 +325,18 @@ def constraint_residual(p, t, z, ws, phi):
                 for q in range(2):
                     vec_global(R, na, cc[17 + 3 * q:20 + 3 * q], va)
                     phi[row + 3 + q] = va[0] * vb[0] + va[1] * vb[1] + va[2] * vb[2]
+    CP = p[_o(p, H_CPL):]
+    CD = p[_o(p, H_CDATA):]
+    for c in range(_o(p, H_NCPL)):
+        row, o, n = int(CP[CPL_W * c]), int(CP[CPL_W * c + 1]), int(CP[CPL_W * c + 2])
+        s = -CP[CPL_W * c + 3]
+        for k in range(n):
+            s += CD[o + n + k] * z[int(CD[o + k])]
+        phi[row] = s
     nd = _o(p, H_NDRV)
     D = p[_o(p, H_DRV):]
     for i in range(nd):
-        f, fd, fdd = driven_value(p, i, t)
+        f, fd, fdd = driven_value(p, i, t, ws)
         phi[int(D[DRV_W * i + 4])] = z[int(D[DRV_W * i])] - f
 
 
@@ -401,6 +416,12 @@ def constraint_jacobian(p, t, ws, J):
                 vec_global(R, na, cc[17 + 3 * q:20 + 3 * q], va)
                 _add_rot_cols(p, ws, na, lca, va, vb, row + 3 + q, 1.0, J, nz)
                 _add_rot_cols(p, ws, nb, lca, va, vb, row + 3 + q, -1.0, J, nz)
+    CP = p[_o(p, H_CPL):]
+    CD = p[_o(p, H_CDATA):]
+    for c in range(_o(p, H_NCPL)):
+        row, o, n = int(CP[CPL_W * c]), int(CP[CPL_W * c + 1]), int(CP[CPL_W * c + 2])
+        for k in range(n):
+            J[row * nz + int(CD[o + k])] = CD[o + n + k]
     nd = _o(p, H_NDRV)
     D = p[_o(p, H_DRV):]
     for i in range(nd):
@@ -408,20 +429,21 @@ def constraint_jacobian(p, t, ws, J):
 
 
 @njit(cache=True)
-def constraint_phit(p, t, phit):
-    """Φ_t (nm,): zero for cuts, -ḟ for driven rows."""
+def constraint_phit(p, t, phit, ws):
+    """Φ_t (nm,): zero for cuts and couplings, -ḟ for driven rows."""
     nm = _o(p, H_NM)
     for i in range(nm):
         phit[i] = 0.0
     D = p[_o(p, H_DRV):]
     for i in range(_o(p, H_NDRV)):
-        f, fd, fdd = driven_value(p, i, t)
+        f, fd, fdd = driven_value(p, i, t, ws)
         phit[int(D[DRV_W * i + 4])] = -fd
 
 
 @njit(cache=True)
 def constraint_bias(p, t, ws, bias):
-    """Φ̈ at z̈ = 0 (nm,): Φ̇_z ż for cuts, -f̈ for driven rows; after the three sweeps."""
+    """Φ̈ at z̈ = 0 (nm,): Φ̇_z ż for cuts, 0 for couplings, -f̈ for driven rows; after
+    the three sweeps."""
     ncut = _o(p, H_NCUT)
     C = p[_o(p, H_CUT):]
     R = ws[_o(p, H_W_R):]
@@ -483,9 +505,12 @@ def constraint_bias(p, t, ws, bias):
                     bias[row + 3 + q] = (ddv0 * u0 + ddv1 * u1 + ddv2 * u2
                                          + 2.0 * (dv0 * du0 + dv1 * du1 + dv2 * du2)
                                          + v0 * ddu0 + v1 * ddu1 + v2 * ddu2)
+    CP = p[_o(p, H_CPL):]
+    for c in range(_o(p, H_NCPL)):
+        bias[int(CP[CPL_W * c])] = 0.0
     D = p[_o(p, H_DRV):]
     for i in range(_o(p, H_NDRV)):
-        f, fd, fdd = driven_value(p, i, t)
+        f, fd, fdd = driven_value(p, i, t, ws)
         bias[int(D[DRV_W * i + 4])] = -fdd
 
 
@@ -548,6 +573,36 @@ def lu_solve(A, m, piv, b):
                 b[i] -= A[i * m + k] * bk
 
 
+@njit(cache=True)
+def lu_solve_transpose(A, m, piv, b):
+    """Solve in place Aᵀ x = b with the factors P A = L U of :func:`lu_factor`."""
+    for k in range(m):                 # Uᵀ w = b
+        s = b[k]
+        for i in range(k):
+            s -= A[i * m + k] * b[i]
+        b[k] = s / A[k * m + k]
+    for k in range(m - 1, -1, -1):     # Lᵀ v = w (unit diagonal)
+        s = b[k]
+        for i in range(k + 1, m):
+            s -= A[i * m + k] * b[i]
+        b[k] = s
+    for k in range(m - 1, -1, -1):     # x = Pᵀ v: undo the row swaps in reverse order
+        ib = int(piv[k])
+        if ib != k:
+            tmp = b[k]
+            b[k] = b[ib]
+            b[ib] = tmp
+
+
+@njit(cache=True)
+def load_inputs(p, u, ws):
+    """Copy the inputs u (NU,) into the workspace (W_u), where the input-driven
+    coordinates read them."""
+    a = _o(p, H_W_u)
+    for i in range(u.size):
+        ws[a + i] = u[i]
+
+
 # --- velocity transformation -------------------------------------------------------------------
 # nd = H_ND active (non-redundant) constraint rows, listed first in the ROWS table; the
 # dependent coordinates are PART[:nd], the independent ones PART[nd:].
@@ -602,7 +657,7 @@ def velocity_transform(p, t, zdi, ws):
     for i in range(nz):
         sv[i] = 0.0
     if _o(p, H_NDRV) > 0:   # rheonomic rows: s_v = -Φ_zd⁻¹ Φ_t
-        constraint_phit(p, t, phit)
+        constraint_phit(p, t, phit, ws)
         for i in range(nd):
             b[i] = -phit[int(rows[i])]
         lu_solve(LU, nd, piv, b)

@@ -262,11 +262,19 @@ class Joint:
 
 @dataclass(frozen=True)
 class Driven:
-    """A rheonomic coordinate: ``coordinate`` follows a given function of time.
+    """A rheonomic coordinate: ``coordinate`` follows a given function of time, or the
+    subsystem's inputs.
 
     kind "constant": value [m or rad]; "table": piecewise linear through (t [s],
     values); "spline": C2 cubic spline through (t, values), held at the end values
-    with zero slope beyond; "harmonic": offset + amplitude sin(2 pi frequency_hz t + phase).
+    with zero slope beyond; "harmonic": offset + amplitude sin(2 pi frequency_hz t + phase);
+    "input": value, rate and acceleration are the three subsystem inputs ``<input>``
+    [m or rad], ``<input>_rate`` [m/s or rad/s] and ``<input>_acc`` [m/s^2 or rad/s^2]
+    (``input`` defaults to the coordinate's name), set each evaluation by another
+    subsystem (a driver's steering signal and its derivatives); they must be
+    consistent (the rate the derivative of the value), as the engine integrates the
+    rate and projects onto the value. output_force: the generalised force that imposes
+    the motion [N or N m] becomes the subsystem output ``drive[<coordinate>]``.
     """
 
     coordinate: str
@@ -278,11 +286,15 @@ class Driven:
     amplitude: float = 0.0
     frequency_hz: float = 0.0
     phase: float = 0.0
+    input: str | None = None
+    output_force: bool = False
+
+    KINDS = ("constant", "table", "spline", "harmonic", "input")
 
     def __post_init__(self):
         w = f"driven coordinate {_name(self.coordinate, 'driven coordinate')!r}"
-        if not isinstance(self.kind, str) or self.kind not in ("constant", "table", "spline", "harmonic"):
-            raise MultibodyError(f"{w}: unknown kind {self.kind!r}; allowed constant, table, spline, harmonic")
+        if not isinstance(self.kind, str) or self.kind not in self.KINDS:
+            raise MultibodyError(f"{w}: unknown kind {self.kind!r}; allowed {', '.join(self.KINDS)}")
         for key in ("value", "offset", "amplitude", "frequency_hz", "phase"):
             object.__setattr__(self, key, _num(getattr(self, key), f"{w} {key}"))
         if self.kind in ("table", "spline"):
@@ -294,6 +306,68 @@ class Driven:
                 raise MultibodyError(f"{w}: table times must be strictly increasing")
             object.__setattr__(self, "t", tuple(map(float, t)))
             object.__setattr__(self, "values", tuple(map(float, v)))
+        if self.input is not None:
+            _name(self.input, f"{w} input")
+            if self.kind != "input":
+                raise MultibodyError(f"{w} input: only for kind 'input', got kind {self.kind!r}")
+        if not isinstance(self.output_force, (bool, np.bool_)):
+            raise MultibodyError(f"{w} output_force: expected true or false, got {self.output_force!r}")
+        object.__setattr__(self, "output_force", bool(self.output_force))
+
+    @property
+    def inputs(self) -> tuple[str, ...]:
+        """The subsystem inputs of an input-driven coordinate (value, rate, acceleration)."""
+        if self.kind != "input":
+            return ()
+        base = self.input or self.coordinate
+        return (base, f"{base}_rate", f"{base}_acc")
+
+
+@dataclass(frozen=True)
+class Coupling:
+    """A linear coupling of joint coordinates (gears, differentials):
+    sum_i coefficients[i] * q[coordinates[i]] = constant [m or rad], hence
+    sum_i c_i qd_i = 0. A gear q_b = ratio q_a is ``Coupling.gear(name, a, b, ratio)``
+    (coefficients (ratio, -1)); an open differential with the carrier on coordinate
+    ``c``, (q_l + q_r) / 2 = q_c, is coordinates (l, r, c), coefficients (1, 1, -2).
+    The constraint force on coordinate i is -c_i lambda (one multiplier): ideal, no work.
+    """
+
+    name: str
+    coordinates: tuple
+    coefficients: tuple
+    constant: float = 0.0
+
+    def __post_init__(self):
+        w = f"coupling {_name(self.name, 'coupling name')!r}"
+        cs = self.coordinates
+        if isinstance(cs, (str, dict)) or not hasattr(cs, "__iter__"):
+            raise MultibodyError(f"{w} coordinates: expected a list of coordinate names, got {cs!r}")
+        cs = tuple(cs)
+        for c in cs:
+            _name(c, f"{w} coordinates")
+        if len(cs) < 2:
+            raise MultibodyError(f"{w} coordinates: a coupling needs at least 2 coordinates, got {list(cs)} "
+                                 "(fix a single coordinate with a constant driven coordinate)")
+        if len(set(cs)) != len(cs):
+            raise MultibodyError(f"{w} coordinates: a coordinate appears twice in {list(cs)}")
+        a = _array(self.coefficients, f"{w} coefficients")
+        if a.ndim != 1 or a.size != len(cs):
+            raise MultibodyError(f"{w} coefficients: expected {len(cs)} numbers (one per coordinate), "
+                                 f"got {self.coefficients!r}")
+        if np.any(a == 0.0):
+            raise MultibodyError(f"{w} coefficients: zero coefficient in {list(a)}; leave that coordinate out")
+        object.__setattr__(self, "coordinates", cs)
+        object.__setattr__(self, "coefficients", tuple(map(float, a)))
+        object.__setattr__(self, "constant", _num(self.constant, f"{w} constant"))
+
+    @classmethod
+    def gear(cls, name: str, a: str, b: str, ratio: float, constant: float = 0.0) -> "Coupling":
+        """q_b = ratio * q_a + constant (a gear pair or belt; ratio < 0 reverses)."""
+        r = _num(ratio, f"coupling {name!r} ratio")
+        if r == 0.0:
+            raise MultibodyError(f"coupling {name!r} ratio: must be non-zero")
+        return cls(name, (a, b), (r, -1.0), -constant)
 
 
 @dataclass(frozen=True)
@@ -468,7 +542,8 @@ class Model:
     gravity [m/s^2] in global axes; output_bodies: bodies whose pose and velocity are
     subsystem outputs; output_coordinates: coordinates whose position and speed are
     outputs (None: all); independent: preferred independent coordinates (the LU with
-    full pivoting is restricted to the others as long as that is possible).
+    full pivoting is restricted to the others as long as that is possible);
+    couplings: linear constraints between joint coordinates (:class:`Coupling`).
     """
 
     name: str
@@ -481,12 +556,14 @@ class Model:
     output_bodies: tuple = ()
     output_coordinates: tuple | None = None
     independent: tuple = ()
+    couplings: tuple = ()
 
     def __post_init__(self):
         w = f"model {self.name!r}"
         if not isinstance(self.name, str):
             raise MultibodyError(f"model name: expected a string, got {self.name!r}")
-        for key in ("bodies", "joints", "cuts", "forces", "driven", "output_bodies", "independent"):
+        for key in ("bodies", "joints", "cuts", "forces", "driven", "output_bodies", "independent",
+                    "couplings"):
             v = getattr(self, key)
             if isinstance(v, (str, dict)) or not hasattr(v, "__iter__"):
                 raise MultibodyError(f"{w} {key}: expected a list, got {v!r}")
@@ -604,6 +681,20 @@ class Model:
             if d.coordinate in dn:
                 raise MultibodyError(f"{w}: coordinate {d.coordinate!r} is driven twice")
             dn.append(d.coordinate)
+        kn = []
+        for k in self.couplings:
+            if not isinstance(k, Coupling):
+                raise MultibodyError(f"{w}: couplings must be Coupling, got {type(k).__name__}")
+            if k.name in kn or k.name in cnames:
+                raise MultibodyError(f"{w}: coupling name {k.name!r} used twice")
+            kn.append(k.name)
+            for cn in k.coordinates:
+                if cn not in cset:
+                    raise MultibodyError(f"{w}: coupling {k.name!r} coordinates: {cn!r} is not a joint "
+                                         f"coordinate; coordinates are {coords}")
+            if all(cn in dn for cn in k.coordinates):
+                raise MultibodyError(f"{w}: coupling {k.name!r} coordinates: all of {list(k.coordinates)} "
+                                     "are driven; the coupling would conflict with their drives")
         fnames = []
         for f in self.forces:
             if type(f) not in _FORCE_NAME:
@@ -622,6 +713,16 @@ class Model:
                 raise MultibodyError(f"{w}: force {f.name!r}: unknown coordinate {cn!r}")
             if isinstance(f, JointForce) and cn in dn:
                 raise MultibodyError(f"{w}: force {f.name!r} acts on driven coordinate {cn!r}")
+        seen_inputs = {}
+        for f in self.forces:
+            for n in ((f.name,) if isinstance(f, JointForce) else f.inputs if isinstance(f, Wrench) else ()):
+                seen_inputs[n] = f"force {f.name!r}"
+        for d in self.driven:
+            for n in d.inputs:
+                if n in seen_inputs:
+                    raise MultibodyError(f"{w}: driven coordinate {d.coordinate!r} input: input name {n!r} "
+                                         f"is already used by {seen_inputs[n]}")
+                seen_inputs[n] = f"driven coordinate {d.coordinate!r}"
         for bn in self.output_bodies:
             if bn not in names:
                 raise MultibodyError(f"{w}: output body {bn!r} is not a body")
@@ -653,6 +754,8 @@ class Model:
         out["output_bodies"] = list(self.output_bodies)
         out["output_coordinates"] = None if self.output_coordinates is None else list(self.output_coordinates)
         out["independent"] = list(self.independent)
+        if self.couplings:
+            out["couplings"] = [clean(k) for k in self.couplings]
         return out
 
     @classmethod
@@ -697,7 +800,7 @@ class Model:
                 raise MultibodyError(f"{at(item, str(e))}{e}") from None
 
         extra = set(d) - {"name", "gravity", "bodies", "joints", "cuts", "driven", "forces",
-                          "output_bodies", "output_coordinates", "independent"}
+                          "output_bodies", "output_coordinates", "independent", "couplings"}
         if extra:
             raise MultibodyError(f"{where}unknown model keys {sorted(extra)}")
         forces = []
@@ -720,9 +823,18 @@ class Model:
                        forces=forces, gravity=d.get("gravity", (0.0, 0.0, -9.81)),
                        output_bodies=d.get("output_bodies") or (),
                        output_coordinates=d.get("output_coordinates"),
-                       independent=d.get("independent") or ())
+                       independent=d.get("independent") or (),
+                       couplings=[make(Coupling, k, "coupling", i) for i, k in enumerate(items("couplings"))])
         except MultibodyError as e:
             if source and not str(e).startswith(source):
+                # a check across items (Model.validate) names the item: give its line
+                m = re.search(r"(coupling|driven coordinate) '([^']*)':? ?(\w*)", str(e))
+                if m:
+                    lst, field = {"coupling": ("couplings", "name"),
+                                  "driven coordinate": ("driven", "coordinate")}[m.group(1)]
+                    for item in d.get(lst) or []:
+                        if isinstance(item, dict) and item.get(field) == m.group(2):
+                            raise MultibodyError(f"{at(item, f'x {m.group(2)!r} {m.group(3)}')}{e}") from None
                 raise MultibodyError(f"{where}{e}") from None
             raise
 

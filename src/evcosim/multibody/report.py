@@ -19,6 +19,7 @@ def summary(system) -> str:
          f"  constraints  {system.nm} equations ({system.nd} independent"
          + (f", redundant: {', '.join(system.redundant_rows)}" if system.redundant_rows else "") + "): "
          + (", ".join(f"{c.name} ({c.type}, {c.n_eq})" for c in m.cuts) or "no cuts")
+         + (f"; couplings {', '.join(k.name for k in m.couplings)}" if m.couplings else "")
          + (f"; {len(m.driven)} driven" if m.driven else ""),
          f"  inputs       {len(system.cm.inputs)}, outputs {len(system.cm.outputs)}",
          "  coordinate                      joint              kind       role"]

@@ -28,10 +28,10 @@ from ..solvers.base import OdeProblem
 from ..subsystem import Subsystem
 from .compile import H_NCUTROWS, H_ND, H_NI, H_PART, H_ROWS, H_UCONST, H_W_zd, compile_model
 from .dynamics import (derivatives, free_rhs, full_accelerations, new_workspace, outputs,
-                       rhs_kernel, spring_state)
+                       outputs_derivatives, rhs_kernel, spring_state)
 from .kinematics import (constraint_jacobian, constraint_phit, constraint_residual,
                          factor_dependent, forward_positions, forward_velocities, kinematics,
-                         project_positions, velocity_transform)
+                         load_inputs, project_positions, velocity_transform)
 from .model import GROUND, Model, MultibodyError, Spring, UserForce
 
 
@@ -55,11 +55,14 @@ class MultibodySystem:
     z0, t0 : initial coordinates (default: the joints' q0) and time; the position
         problem is solved from them (a rough guess is enough), keeping ``fixed``
         coordinates (default: the model's preferred independent ones) at their values.
+    u0 : inputs at t0 (default zero), in the order of the subsystem's inputs: the
+        input-driven coordinates take their initial value and rate from them; also
+        the constant inputs of standalone runs (:meth:`set_inputs`).
     """
 
     def __init__(self, model: Model, *, baumgarte_alpha: float = 0.0, work_state: bool = False,
                  project_tol: float = 1e-12, recondition: float = 100.0, z0=None, t0: float = 0.0,
-                 assemble: bool = True, fixed=None):
+                 assemble: bool = True, fixed=None, u0=None):
         self.model = model
         self.cm = compile_model(model, baumgarte_alpha=baumgarte_alpha, work_state=work_state)
         self.p = self.cm.p.copy()
@@ -81,6 +84,8 @@ class MultibodySystem:
         self.z_guess = np.array([q0[c] for c in self.coordinates]) if z0 is None else np.asarray(z0, float)
         self.zd_guess = np.array([qd0[c] for c in self.coordinates])
         self.t0 = t0
+        if u0 is not None:
+            self.set_inputs(u0)
         self.z0 = self.assemble(self.z_guess, t=t0, fixed=fixed) if assemble else self.z_guess.copy()
         self._nd_fixed = None
         self.choose_partition(self.z0, t0)
@@ -122,6 +127,15 @@ class MultibodySystem:
         return y[:self.nz], y[self.nz:self.nz + self.ni]
 
     # --- kinematic problems ----------------------------------------------------------------
+    def _load_inputs(self, u=None, p=None) -> None:
+        """Inputs u (default: the constant inputs of :meth:`set_inputs`) into the
+        Python-side workspace, where the input-driven coordinates read them."""
+        p = self.p if p is None else p
+        if u is None:
+            a = int(p[H_UCONST])
+            u = p[a:a + len(self.cm.inputs)]
+        load_inputs(p, np.ascontiguousarray(u, float), self.ws)
+
     def jacobian(self, z, t: float = 0.0) -> np.ndarray:
         """Φ_z (nm, nz) at z."""
         z = np.ascontiguousarray(z, float)
@@ -130,8 +144,10 @@ class MultibodySystem:
         constraint_jacobian(self.p, t, self.ws, J)
         return J.reshape(self.nm, self.nz)
 
-    def residual(self, z, t: float = 0.0) -> np.ndarray:
-        """Φ(z, t) (nm,): cut equations [m, m^2 for rods, -] then driven rows."""
+    def residual(self, z, t: float = 0.0, u=None) -> np.ndarray:
+        """Φ(z, t) (nm,): cut equations [m, m^2 for rods, -], couplings, then driven rows
+        (input-driven ones at inputs u, default :meth:`set_inputs`)."""
+        self._load_inputs(u)
         z = np.ascontiguousarray(z, float)
         forward_positions(self.p, z, self.ws)
         phi = np.zeros(self.nm)
@@ -255,8 +271,9 @@ class MultibodySystem:
         rows = p[int(p[H_ROWS]):int(p[H_ROWS]) + self.nm].astype(int)
         return float(np.linalg.cond(J[np.ix_(rows[:self.nd], part[:self.nd])]))
 
-    def velocities(self, t, y) -> np.ndarray:
-        """Velocity problem: ż (nz,) from z and ż_i."""
+    def velocities(self, t, y, u=None) -> np.ndarray:
+        """Velocity problem: ż (nz,) from z and ż_i (input-driven rates from u)."""
+        self._load_inputs(u)
         z, zdi = self.split(y)
         z = np.ascontiguousarray(z)
         forward_positions(self.p, z, self.ws)
@@ -273,6 +290,7 @@ class MultibodySystem:
     def kinematic_accelerations(self, t, y, zddi) -> np.ndarray:
         """Acceleration problem on its own: z̈ = R_z z̈_i + S_c for given z̈_i."""
         z, zdi = self.split(y)
+        self._load_inputs()
         kinematics(self.p, t, np.ascontiguousarray(z), np.ascontiguousarray(zdi), self.ws)
         Rz = self._ws("W_Rz", self.nz * self.ni).reshape(self.nz, self.ni)
         return Rz @ np.asarray(zddi, float) + self._ws("W_Sc", self.nz)
@@ -285,7 +303,8 @@ class MultibodySystem:
         if self.nm:
             J = self.jacobian(z, t)
             phit = np.zeros(self.nm)
-            constraint_phit(self.p, t, phit)
+            self._load_inputs()
+            constraint_phit(self.p, t, phit, self.ws)
             keep = set(self._qd0_given)
             spec = np.array([self.cindex[c] in [self.cindex[k] for k in keep] for c in self.coordinates])
             free = ~spec
@@ -334,8 +353,14 @@ class MultibodySystem:
         for f in self.model.forces:
             if type(f).__name__ == "JointForce":
                 units[f.name] = "N" if self.cm.coord_kind[self.cindex[f.coordinate]] == "prismatic" else "N m"
+        for d in self.model.driven:
+            lin = self.cm.coord_kind[self.cindex[d.coordinate]] == "prismatic"
+            for n, un in zip(d.inputs, ("m", "m/s", "m/s^2") if lin else ("rad", "rad/s", "rad/s^2")):
+                units[n] = un
+            if d.output_force:
+                units[f"drive[{d.coordinate}]"] = "N" if lin else "N m"
         for o in self.cm.outputs:
-            if o.startswith(("q[", "qd[")):
+            if o.startswith(("q[", "qd[", "drive[")):
                 continue
             s = o.rsplit(".", 1)[1]
             units[o] = {"x": "m", "y": "m", "z": "m", "vx": "m/s", "vy": "m/s", "vz": "m/s",
@@ -344,9 +369,14 @@ class MultibodySystem:
             units["W_nc"] = "J"
         atol = np.concatenate([np.full(self.nz, 1e-8), np.full(self.ni, 1e-6)]
                               + ([[1e-3]] if self.work_state else []))
+        # drive forces need the dynamics, which depend on every input: feedthrough, and
+        # the outputs and derivatives computed in one evaluation
+        drives = any(d.output_force for d in self.model.driven)
         return Subsystem(name=name or self.model.name, states=self.state_names,
                          inputs=self.cm.inputs, outputs=self.cm.outputs, units=units,
                          params=self.p, x0=self.y0, derivatives=derivatives, outputs_fn=outputs,
+                         feedthrough=self.cm.inputs if drives else (),
+                         outputs_derivatives_fn=outputs_derivatives if drives else None,
                          quadrature=("W_nc",) if self.work_state else (), atol=atol,
                          meta={"bodies": len(self.model.bodies), "joints": len(self.model.joints),
                                "coordinates": self.nz, "independent": self.independent,
@@ -372,6 +402,23 @@ class MultibodySystem:
             prob.project = self.projector(prob.p)
         return prob
 
+    @staticmethod
+    def assembly_inputs(assembly, name: str, p):
+        """``inputs(t, y)`` -> the input vector of subsystem ``name`` of a tight-coupling
+        ``assembly`` at the state y of its problem (parameters ``p``), for
+        :meth:`projector`: one evaluation of the assembled right-hand side, which
+        gathers every input."""
+        rhs = assembly.module().rhs
+        ua, _ = assembly.u_scratch[name]
+        n = assembly.by_name[name].n_u
+        dy = np.zeros(assembly.n_x)
+
+        def inputs(t, y):
+            rhs(float(t), np.ascontiguousarray(y, float), p, dy)
+            return p[ua:ua + n].copy()
+
+        return inputs
+
     def python_rhs(self, u_fn=None):
         """f(t, y) -> ẏ evaluated from Python, including user force callbacks
         (outside the compiled path); u_fn(t, y) -> inputs, default zero."""
@@ -393,16 +440,26 @@ class MultibodySystem:
 
         return f
 
-    def projector(self, p=None, x_offset: int = 0, p_offset: int = 0):
+    def projector(self, p=None, x_offset: int = 0, p_offset: int = 0, inputs=None):
         """The ``project(t, y) -> y`` hook for a problem whose parameter vector ``p``
         holds this system's parameters at ``p_offset`` and state at ``x_offset``.
 
         After each accepted step: Newton-Raphson on the dependent positions (z_i fixed),
         residuals logged in :attr:`residual_log` as (t, max|Φ| before, after); if Φ_zd got
-        ill-conditioned, a new partition is chosen and ż_i remapped."""
+        ill-conditioned, a new partition is chosen and ż_i remapped.
+
+        Input-driven coordinates are projected onto ``inputs(t, y)`` (this system's
+        input vector at the accepted step, e.g. :meth:`assembly_inputs`); without it,
+        onto the constant inputs of :meth:`set_inputs` for this system's own ``p``, and
+        held at their integrated values for another ``p`` (their drift is then the
+        integration error of their rate, and a re-chosen partition would map their
+        velocities with a zero rate: pass ``inputs``)."""
+        own = p is None
         p = self.p if p is None else p
         nz, ni = self.nz, self.ni
         n_own = self.p.size
+        drv_in = [self.cindex[d.coordinate] for d in self.model.driven if d.kind == "input"]
+        drv_u = [self.cm.inputs.index(d.inputs[0]) for d in self.model.driven if d.kind == "input"]
 
         def project(t, y):
             mine = p[p_offset:p_offset + n_own]
@@ -411,6 +468,14 @@ class MultibodySystem:
             if self.nm == 0:
                 return y
             ws = self.ws
+            if inputs is not None:
+                self._load_inputs(inputs(t, y), mine)
+            elif own:
+                self._load_inputs(None, mine)
+            elif drv_in:
+                u = np.zeros(len(self.cm.inputs))
+                u[drv_u] = z[drv_in]
+                self._load_inputs(u, mine)
             forward_positions(mine, z, ws)
             phi = np.zeros(self.nm)
             constraint_residual(mine, t, z, ws, phi)
@@ -442,6 +507,7 @@ class MultibodySystem:
     # --- bodies, points, energies ------------------------------------------------------------
     def _kin(self, t, y):
         z, zdi = self.split(y)
+        self._load_inputs()
         kinematics(self.p, float(t), np.ascontiguousarray(z), np.ascontiguousarray(zdi), self.ws)
 
     def body_state(self, body: str):
@@ -547,8 +613,9 @@ class MultibodySystem:
         Returns {"joints": {joint: (force (3,), moment (3,))}, the wrench the parent
         exerts on the child through the joint, moment about the joint point, global axes,
         actuation included; "cuts": {cut: λ (n_eq,)} the multipliers (for spherical cuts
-        -λ is the force on body_a at point_a); "driven": {coordinate: generalised force
-        the drive applies [N or N m]}}."""
+        -λ is the force on body_a at point_a); "couplings": {coupling: λ}, the coupling
+        applies -c_i λ to its coordinate i [N or N m]; "driven": {coordinate: generalised
+        force the drive applies [N or N m]}}."""
         self._evaluate(t, y, u)
         full_accelerations(self.p, self.ws)
         nn, nz, nm = self.cm.n_nodes, self.nz, self.nm
@@ -624,7 +691,8 @@ class MultibodySystem:
         for i, d in enumerate(self.model.driven):
             row = int(self.p[D0 + c.DRV_W * i + 4])
             driven[d.coordinate] = -float(lam[row])
-        return {"joints": joints, "cuts": cuts, "driven": driven}
+        couplings = {k.name: float(lam[self.cm.rows.index(k.name)]) for k in self.model.couplings}
+        return {"joints": joints, "cuts": cuts, "couplings": couplings, "driven": driven}
 
     def summary(self) -> str:
         from .report import summary
