@@ -91,6 +91,27 @@ def test_drive_outputs_are_compiled(pendulum_run):
     assert dx[0] == 0.2   # the rate input
 
 
+def test_input_driven_pendulum_weak_coupling(pendulum_run):
+    # the same subsystem as a co-simulation unit fed by a source unit (Gauss-Seidel,
+    # quadratic input polynomials, H = 1 ms): the hinge follows A sin(W t) and the drive
+    # torque its closed form to 1e-8 (the coupling's interpolation error bound)
+    from evcosim.coupling.weak import Master, NativeUnit, WeakOptions
+    L, m_, s0, *_ = pendulum_run
+    src = ex.harmonic_source("src", "swing", amplitude=A, frequency_hz=F_HZ)
+    s = MultibodySystem(s0.model, u0=src.evaluate(0.0, np.zeros(0), np.zeros(0))[1])
+    o = SolverOptions(rtol=1e-10, atol=1e-3)
+    units = [NativeUnit("src", [src], method="dop853", options=o),
+             NativeUnit("mb", [s.subsystem("mb")], method="dop853", options=o)]
+    res = Master(units, [(f"src.{n}", f"mb.{n}") for n in src.outputs],
+                 WeakOptions(scheme="gauss-seidel", order=2, H=1e-3)).run(0.0, 0.3)
+    names = units[1].outputs
+    q = res.outputs["mb"][:, names.index("q[hinge]")]
+    tau = res.outputs["mb"][:, names.index("drive[hinge]")]
+    closed = (m_ * L * L * 13 / 12) * (-A * W * W * np.sin(W * res.t)) + m_ * G * L * np.sin(q)
+    assert np.abs(q - A * np.sin(W * res.t)).max() < 1e-8
+    assert np.abs(tau - closed).max() < 1e-8 * np.abs(closed).max()
+
+
 def test_input_driven_slider_crank_reproduces_time_driven():
     # the crank driven by 0.4 + 0.3 sin(W t): through the inputs and as a harmonic
     # driven coordinate, the runs agree to 1e-12 and so do the drive torques
