@@ -234,6 +234,11 @@ def test_files_round_trip_and_validation(tmp_path):
         load(p)
     with pytest.raises(MultibodyError, match="input name 'torque' is already used"):
         replace(m, driven=(Driven("spin2", "input", input="torque"),))
+    assert Driven("rack", "input").inputs == ("rack", "rack_rate", "rack_acc")
+    assert Driven("rack", "harmonic").inputs == ()
+    plain = MultibodySystem(ex.geared_flywheels()).subsystem()    # no drive outputs: as before
+    assert plain.feedthrough == () and plain.outputs_derivatives_fn is None
+    assert not any(o.startswith("drive[") for o in plain.outputs)
     with pytest.raises(MultibodyError, match="input: only for kind 'input'"):
         Driven("spin2", "constant", input="w")
     with pytest.raises(MultibodyError, match="zero coefficient"):
