@@ -475,10 +475,16 @@ def rhs_kernel(t, x, u, p, dx, ws, use_ext):
 
 @njit(cache=True)
 def new_workspace(p):
+    """A workspace for ``p``: no external wrenches, and the constant inputs (UCONST) in
+    W_u, so that kernels called without inputs (a projection) see those of a
+    standalone run; the right-hand side overwrites them with its own."""
     ws = np.empty(int(p[H_WSIZE]))
     X = ws[_o(p, H_W_ext):]
     for i in range(6 * _o(p, H_NN)):
         X[i] = 0.0
+    nu = _o(p, H_NU)
+    a = _o(p, H_UCONST)
+    load_inputs(p, p[a:a + nu], ws)
     return ws
 
 
