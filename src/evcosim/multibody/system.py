@@ -33,6 +33,7 @@ from .kinematics import (constraint_jacobian, constraint_phit, constraint_residu
                          factor_dependent, forward_positions, forward_velocities, kinematics,
                          project_positions, velocity_transform)
 from .model import GROUND, Model, MultibodyError, Spring, UserForce
+from .projection import project_state
 
 
 class MultibodySystem:
@@ -370,6 +371,7 @@ class MultibodySystem:
                           atol=self.subsystem().atol, state_names=self.state_names)
         if project:
             prob.project = self.projector(prob.p)
+            prob.projection, prob.projection_tol = project_state, self.project_tol  # CVODE's
         return prob
 
     def python_rhs(self, u_fn=None):

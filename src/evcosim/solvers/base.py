@@ -40,6 +40,15 @@ class OdeProblem:
     project : optional Python callable ``project(t, y) -> y`` applied after each
         accepted step by the solvers that support it (drift control of
         constrained mechanical models); None for none.
+    projection : optional module-level compiled (numba) function
+        ``projection(t, y, p, tol, corr, err, with_err) -> int`` for the integrators
+        that project inside their step (CVODE's projection, SUNDIALS >= 6.2): it
+        writes the correction ``corr`` (n,) = projected y - y, projects the local
+        error estimate ``err`` (n,) in place when ``with_err``, and returns 0, or 1
+        when the projection failed (the step is then retried with a smaller one).
+        None for none: the CVODE paths then run unchanged.
+    projection_tol : tolerance handed to ``projection`` (its units are the
+        problem's; max |constraint residual| for the multibody engine [m, rad]).
     """
 
     rhs: Callable
@@ -52,6 +61,8 @@ class OdeProblem:
     atol: np.ndarray | None = None
     state_names: tuple[str, ...] = ()
     project: Callable | None = None
+    projection: Callable | None = None
+    projection_tol: float = 1e-12
 
     def __post_init__(self):
         self.y0 = np.ascontiguousarray(self.y0, dtype=np.float64)

@@ -87,6 +87,10 @@ CV_FLAGS = {
     -26: ("CV_BAD_DKY", "output vector is NULL"),
     -27: ("CV_TOO_CLOSE", "output time too close to the initial time"),
     -28: ("CV_VECTOROP_ERR", "a vector operation failed"),
+    -29: ("CV_PROJ_MEM_NULL", "the projection memory is NULL"),
+    -30: ("CV_PROJFUNC_FAIL", "the projection onto the constraints failed unrecoverably"),
+    -31: ("CV_REPTD_PROJFUNC_ERR", "the projection onto the constraints failed repeatedly "
+                                   "(the constraints cannot be closed near this state)"),
     -32: ("CV_CONTEXT_ERR", "SUNContext error"),
     -99: ("CV_UNRECOGNIZED_ERR", "unrecognised error"),
 }
@@ -140,6 +144,16 @@ _PROTOS = {
     "CVodeGetCurrentTime": (_int, [_vp, _c.POINTER(_dbl)]),
     "CVodeFree": (None, [_c.POINTER(_vp)]),
 }
+#: CVODE's projection interface (SUNDIALS >= 6.2), looked up when present: without it
+#: a problem with a compiled ``projection`` cannot run on this path.
+_PROJ_PROTOS = {
+    "CVodeSetProjFn": (_int, [_vp, _vp]),
+    "CVodeSetProjErrEst": (_int, [_vp, _int]),
+    "CVodeSetProjFrequency": (_int, [_vp, _long]),
+    "CVodeSetMaxNumProjFails": (_int, [_vp, _int]),
+    "CVodeGetNumProjEvals": (_int, [_vp, _c.POINTER(_long)]),
+    "CVodeGetNumProjFails": (_int, [_vp, _c.POINTER(_long)]),
+}
 
 
 class _Sundials:
@@ -162,15 +176,19 @@ class _Sundials:
             if not hits:
                 raise OSError(f"libsundials_{part} not found next to scikit-sundae")
             libs.append(ctypes.CDLL(hits[0], mode=ctypes.RTLD_GLOBAL))
-        for name, (res, args) in _PROTOS.items():
-            for lib in reversed(libs):
-                fn = getattr(lib, name, None)
-                if fn is not None:
-                    break
-            else:
-                raise OSError(f"SUNDIALS function {name} not found")
-            fn.restype, fn.argtypes = res, args
-            setattr(self, name, fn)
+        for protos, needed in ((_PROTOS, True), (_PROJ_PROTOS, False)):
+            for name, (res, args) in protos.items():
+                for lib in reversed(libs):
+                    fn = getattr(lib, name, None)
+                    if fn is not None:
+                        break
+                else:
+                    if needed:
+                        raise OSError(f"SUNDIALS function {name} not found")
+                    continue
+                fn.restype, fn.argtypes = res, args
+                setattr(self, name, fn)
+        self.has_projection = all(hasattr(self, k) for k in _PROJ_PROTOS)
         self.addr = {k: ctypes.cast(getattr(self, k), _vp).value for k in _PROTOS}
         self.data_offset = self._measure_data_offset()
 
@@ -259,6 +277,19 @@ def load_addr(typingctx, addr, offset):
 
 
 @intrinsic
+def ptr_int(typingctx, ptr):
+    """The address held by a void pointer, as an integer (0 for NULL)."""
+    if not isinstance(ptr, (types.RawPointer, types.CPointer)):
+        return None
+    sig = types.int64(ptr)
+
+    def codegen(context, builder, signature, args):
+        return builder.ptrtoint(args[0], ir.IntType(64))
+
+    return sig, codegen
+
+
+@intrinsic
 def ccall_i32(typingctx, fn, args):
     """Call the C function at address ``fn`` returning ``int`` with the tuple
     ``args`` (integers for pointers and ``long``, float64 for sunrealtype, int32
@@ -278,14 +309,20 @@ def ccall_i32(typingctx, fn, args):
 
 
 @njit(cache=True)
-def _drive(f_cvode, f_nst, f_maxst, mem, yv, ydata, t_eval, i0, i_end, Y, max_steps, tret, nst):
+def _drive(f_cvode, f_nst, f_maxst, mem, yv, ydata, t_eval, i0, i_end, Y, max_steps, tret, nst,
+           f_proj, corrv, corrdata, ud):
     """CVode(CV_NORMAL) to each output time ``t_eval[i0:i_end]``; returns
     (last flag, number of rows filled). ``tret``/``nst`` are 1-element buffers.
     CVODE carries on between calls, so a run in chunks gives the same result.
     ``max_steps`` > 0 bounds the steps of the whole run (CVODE's own limit is per
-    call); 0 leaves CVODE's limit as it is."""
+    call); 0 leaves CVODE's limit as it is. ``f_proj`` != 0: the projection callback,
+    also applied to each output row (an interpolated state is on the constraints
+    only to the interpolation error), through the scratch vector ``corrv`` with
+    data at ``corrdata`` and the user data at ``ud``; the integrator's own history
+    is not touched by it."""
     n = Y.shape[1]
     yd = carray(f64_ptr(ydata, 0), n)
+    cd = carray(f64_ptr(corrdata, 0), n)
     pt = tret.ctypes.data
     pn = nst.ctypes.data
     flag = np.int32(0)
@@ -302,6 +339,9 @@ def _drive(f_cvode, f_nst, f_maxst, mem, yv, ydata, t_eval, i0, i_end, Y, max_st
             return flag, i
         for j in range(n):
             Y[i, j] = yd[j]
+        if f_proj != 0 and ccall_i32(f_proj, (tret[0], yv, corrv, 0.0, 0, ud)) == 0:
+            for j in range(n):
+                Y[i, j] += cd[j]
         i += 1
     return flag, i
 
@@ -312,9 +352,10 @@ _CALLBACKS = '''\
 # generated by evcosim.solvers.cvode_native; do not edit
 import numpy as np
 from numba import carray, cfunc, types
-from evcosim.solvers.cvode_native import f64_ptr, load_addr
+from evcosim.solvers.cvode_native import f64_ptr, load_addr, ptr_int
 from {rm} import {rn} as _rhs  # source hash {rh}
 {ev_import}
+{pj_import}
 _OFF = {off}  # byte offset of the data pointer in the serial N_Vector content
 
 
@@ -344,8 +385,27 @@ def events_c(t, yv, gout, ud):
     return 0
 '''
 
+# CVProjFn: int (sunrealtype t, N_Vector ycur, N_Vector corr, sunrealtype epsProj,
+# N_Vector err, void *user_data); the tolerance follows p in the user data
+_PROJECTION = '''
 
-def callbacks_source(rhs, events, data_offset: int) -> str:
+@cfunc(types.int32(types.float64, types.voidptr, types.voidptr, types.float64, types.voidptr,
+                   types.voidptr), cache=True)
+def proj_c(t, yv, corrv, eps_proj, errv, ud):
+    h = carray(f64_ptr(ud, 0), 3)
+    n, n_p = int(h[0]), int(h[1])
+    y = carray(f64_ptr(load_addr(load_addr(yv, 0), _OFF), 0), n)
+    corr = carray(f64_ptr(load_addr(load_addr(corrv, 0), _OFF), 0), n)
+    p = carray(f64_ptr(ud, 3), n_p)
+    tol = carray(f64_ptr(ud, 3 + n_p), 1)[0]
+    if ptr_int(errv) != 0:
+        err = carray(f64_ptr(load_addr(load_addr(errv, 0), _OFF), 0), n)
+        return _projection(t, y, p, tol, corr, err, True)
+    return _projection(t, y, p, tol, corr, corr, False)
+'''
+
+
+def callbacks_source(rhs, events, data_offset: int, projection=None) -> str:
     rm, rn, rh = _origin(rhs, "rhs")
     src = _CALLBACKS
     if events is not None:
@@ -354,22 +414,30 @@ def callbacks_source(rhs, events, data_offset: int) -> str:
         src += _EVENTS
     else:
         ev_import = ""
-    return src.format(rm=rm, rn=rn, rh=rh, ev_import=ev_import, off=int(data_offset))
+    pj_import = ""
+    if projection is not None:
+        pm, pn, ph = _origin(projection, "projection")
+        pj_import = f"from {pm} import {pn} as _projection  # source hash {ph}"
+        src += _PROJECTION
+    return src.format(rm=rm, rn=rn, rh=rh, ev_import=ev_import, pj_import=pj_import,
+                      off=int(data_offset))
 
 
 _modules: dict = {}
 
 
-def callbacks(rhs, events):
-    """(rhs address, events address or None) of the compiled callbacks."""
-    key = (rhs, events)
+def callbacks(rhs, events, projection=None):
+    """(rhs address, events address or None, projection address or None) of the
+    compiled callbacks."""
+    key = (rhs, events, projection)
     hit = _modules.get(key)
     if hit is None:
         from ..coupling.tight import load_generated  # late: tight imports solvers.base
-        mod = load_generated(callbacks_source(rhs, events, sundials().data_offset))
-        hit = (mod, mod.rhs_c.address, mod.events_c.address if events is not None else None)
+        mod = load_generated(callbacks_source(rhs, events, sundials().data_offset, projection))
+        hit = (mod, mod.rhs_c.address, mod.events_c.address if events is not None else None,
+               mod.proj_c.address if projection is not None else None)
         _modules[key] = hit
-    return hit[1], hit[2]
+    return hit[1:]
 
 
 # --- one CVODE memory --------------------------------------------------------------
@@ -378,7 +446,10 @@ class CvodeMemory:
     """A CVODE memory for ``problem`` and what it owns (context, state and
     tolerance vectors, dense matrix and linear solver), set up with the suite's
     settings: the compiled callbacks, the user data ``ud = [n, n_p, n_events,
-    p...]`` (``p`` is its live view of the parameters), ``rtol`` with per-state
+    p...]`` (``p`` is its live view of the parameters; followed by
+    ``problem.projection_tol`` when the problem has a compiled ``projection``, which
+    is then CVODE's projection function, applied after every step with the local
+    error estimate projected too), ``rtol`` with per-state
     absolute tolerances ``options.atol * problem.atol``, first and largest step,
     the problem's events as root functions, and the ``extra`` settings
     ``(name, call(mem) -> flag)`` of the caller. Used by the solver and by the
@@ -389,11 +460,19 @@ class CvodeMemory:
     def __init__(self, S, method: int, name: str, problem: OdeProblem, options: SolverOptions, extra=()):
         self.S = S
         self.ctx, self.mem = _vp(), _vp()
-        self.y = self.av = self.A = self.LS = None
+        self.y = self.av = self.A = self.LS = self.corr = None
         n, self.n_events = problem.n, problem.n_events
-        rhs_addr, ev_addr = callbacks(problem.rhs, problem.events if self.n_events else None)
-        self.ud = np.concatenate([[n, problem.p.size, self.n_events], problem.p]).astype(np.float64)
-        self.p = self.ud[3:]
+        projection = problem.projection
+        if projection is not None and not S.has_projection:
+            raise ConfigError(f"{name}: the problem projects onto its constraints, which needs "
+                              "CVODE's projection interface (SUNDIALS >= 6.2); the SUNDIALS "
+                              "shipped with scikit-sundae lacks it", key="solver")
+        rhs_addr, ev_addr, proj_addr = callbacks(problem.rhs, problem.events if self.n_events
+                                                 else None, projection)
+        n_p = problem.p.size
+        tail = [float(problem.projection_tol)] if projection is not None else []
+        self.ud = np.concatenate([[n, n_p, self.n_events], problem.p, tail]).astype(np.float64)
+        self.p = self.ud[3:3 + n_p]
         atol = np.ascontiguousarray(options.atol * problem.atol, dtype=np.float64)
         t0, y0, ud, n_events = float(problem.t0), problem.y0, self.ud, self.n_events
         try:
@@ -405,6 +484,12 @@ class CvodeMemory:
             if not self.y or not self.av:
                 raise MemoryError("N_VNew_Serial failed")
             self.ydata = S.N_VGetArrayPointer(self.y)
+            self.proj_addr, self.corrdata = proj_addr or 0, 0
+            if proj_addr is not None:  # scratch vector of the output-row projection
+                self.corr = S.N_VNew_Serial(n, self.ctx)
+                if not self.corr:
+                    raise MemoryError("N_VNew_Serial failed")
+                self.corrdata = S.N_VGetArrayPointer(self.corr)
             ctypes.memmove(self.ydata, np.ascontiguousarray(y0, dtype=np.float64).ctypes.data, 8 * n)
             ctypes.memmove(S.N_VGetArrayPointer(self.av), atol.ctypes.data, 8 * n)
             self.mem = _vp(S.CVodeCreate(method, self.ctx))
@@ -426,6 +511,8 @@ class CvodeMemory:
                 calls.append(("CVodeSetMaxStep", S.CVodeSetMaxStep(mem, float(options.max_step))))
             if n_events:
                 calls.append(("CVodeRootInit", S.CVodeRootInit(mem, n_events, ev_addr)))
+            if proj_addr is not None:
+                calls.append(("CVodeSetProjFn", S.CVodeSetProjFn(mem, proj_addr)))
             calls += [(what, call(mem)) for what, call in extra]
             for what, flag in calls:
                 if flag != 0:
@@ -433,6 +520,10 @@ class CvodeMemory:
         except BaseException:
             self.close()
             raise
+
+    def drive_args(self) -> tuple:
+        """The projection arguments of :func:`_drive` (zeros without projection)."""
+        return (self.proj_addr, self.corr or 0, self.corrdata or 0, self.ud.ctypes.data)
 
     def first_root(self) -> int:
         """The index of the event whose root CVODE has just returned at."""
@@ -450,7 +541,7 @@ class CvodeMemory:
         if self.A:
             S.SUNMatDestroy(self.A)
             self.A = None
-        for attr in ("y", "av"):
+        for attr in ("y", "av", "corr"):
             v = getattr(self, attr)
             if v:
                 S.N_VDestroy(v)
@@ -470,6 +561,8 @@ class NativeCvodeSolver:
 
     def __init__(self):
         self._sun = sundials()  # ConfigError when the libraries are missing
+        #: (projections, projection failures) of the last run (0, 0 without projection)
+        self.projections = (0, 0)
 
     def solve(self, problem: OdeProblem, t_eval, options: SolverOptions | None = None) -> SolveResult:
         options = options or SolverOptions()
@@ -502,7 +595,8 @@ class NativeCvodeSolver:
                 i_end = min(n_out + chunk, m)
                 flag, n_out = _drive(S.addr["CVode"], S.addr["CVodeGetNumSteps"],
                                      S.addr["CVodeSetMaxNumSteps"], mem.value, y, ydata, t_eval,
-                                     n_out, i_end, Y, int(options.max_steps), tret, nst)
+                                     n_out, i_end, Y, int(options.max_steps), tret, nst,
+                                     *cv.drive_args())
                 flag, n_out = int(flag), int(n_out)
                 if options.progress is not None:
                     options.progress(float(tret[0]))
@@ -511,6 +605,7 @@ class NativeCvodeSolver:
             y_r = np.ctypeslib.as_array((ctypes.c_double * n).from_address(ydata)).copy()
             t_r = float(tret[0])
             stats, h_last, t_cur = self._stats(mem)
+            self.projections = self._projections(mem) if problem.projection is not None else (0, 0)
             root = cv.first_root() if flag == CV_ROOT_RETURN else None
         finally:
             cv.close()
@@ -533,6 +628,13 @@ class NativeCvodeSolver:
                f"(last step {h_last:.3g})")
         return finish(problem, t_eval, Y, n_out, "failed", msg, None, t_r, y_r, h_last,
                       self.name, stats)
+
+    def _projections(self, mem) -> tuple[int, int]:
+        """(projections, projection failures) of the run."""
+        out = [ctypes.c_long(), ctypes.c_long()]
+        self._sun.CVodeGetNumProjEvals(mem, ctypes.byref(out[0]))
+        self._sun.CVodeGetNumProjFails(mem, ctypes.byref(out[1]))
+        return out[0].value, out[1].value
 
     def _stats(self, mem) -> tuple[SolverStats, float, float]:
         S = self._sun

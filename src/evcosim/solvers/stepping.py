@@ -127,7 +127,7 @@ class CvodeStepper:
         S = self._S
         flag, i = _drive(S.addr["CVode"], S.addr["CVodeGetNumSteps"], S.addr["CVodeSetMaxNumSteps"],
                          self._mem.value, self._yv, self._ydata, t_outs, i0, i1, Y, 0,
-                         self._tbuf, self._nbuf)
+                         self._tbuf, self._nbuf, *self._cv.drive_args())
         self.t = float(self._tbuf[0])
         return self._result(int(flag)), int(i)
 
