@@ -449,7 +449,8 @@ class CvodeMemory:
     p...]`` (``p`` is its live view of the parameters; followed by
     ``problem.projection_tol`` when the problem has a compiled ``projection``, which
     is then CVODE's projection function, applied after every step with the local
-    error estimate projected too), ``rtol`` with per-state
+    error estimate projected too; CVODE supports that under BDF only, so under
+    Adams only the output rows are projected), ``rtol`` with per-state
     absolute tolerances ``options.atol * problem.atol``, first and largest step,
     the problem's events as root functions, and the ``extra`` settings
     ``(name, call(mem) -> flag)`` of the caller. Used by the solver and by the
@@ -511,7 +512,7 @@ class CvodeMemory:
                 calls.append(("CVodeSetMaxStep", S.CVodeSetMaxStep(mem, float(options.max_step))))
             if n_events:
                 calls.append(("CVodeRootInit", S.CVodeRootInit(mem, n_events, ev_addr)))
-            if proj_addr is not None:
+            if proj_addr is not None and method == CV_BDF:  # CVODE projects under BDF only
                 calls.append(("CVodeSetProjFn", S.CVodeSetProjFn(mem, proj_addr)))
             calls += [(what, call(mem)) for what, call in extra]
             for what, flag in calls:
