@@ -48,7 +48,8 @@ class OdeProblem:
         when the projection failed (the step is then retried with a smaller one).
         None for none: the CVODE paths then run unchanged.
     projection_tol : tolerance handed to ``projection`` (its units are the
-        problem's; max |constraint residual| for the multibody engine [m, rad]).
+        problem's; the largest accepted constraint residual for the multibody
+        engine [m, rad]).
     """
 
     rhs: Callable

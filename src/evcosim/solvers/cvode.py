@@ -20,7 +20,9 @@ does not expose that memory, so its address is taken from the wrapper object
 and accepted only if the counters read through it agree with the ones the
 wrapper reports (otherwise the fields stay -1). ``problem.project`` is not
 applied: CVODE keeps its own history, and restarting it after every step would
-defeat the one-call design.
+defeat the one-call design. Nor is ``problem.projection``: scikit-sundae's interface
+does not expose CVODE's projection (``CVodeSetProjFn``); the compiled path
+(:mod:`.cvode_native`) applies it.
 
 The registry's ``cvode-bdf``/``cvode-adams`` are the same integrator driven from
 compiled callbacks (:mod:`evcosim.solvers.cvode_native`); this module is the

@@ -35,7 +35,19 @@ A right-hand side with a non-finite value returns a recoverable error to CVODE
 time reached. The minimum step is ``16 eps max(|t0|, |t_end|)`` (below it a step
 cannot advance time; the suite's own integrators stop at the same bound), so
 such a run ends at once instead of taking ``max_steps`` steps of zero length;
-otherwise the settings are scikit-sundae's, and the trajectories the same. ``problem.project`` is not applied (see :mod:`.cvode`).
+otherwise the settings are scikit-sundae's, and the trajectories the same.
+
+Projection
+----------
+The Python hook ``problem.project`` is not applied (CVODE keeps its own history).
+A problem with a compiled ``problem.projection`` gets it as CVODE's projection
+function (``CVodeSetProjFn``, SUNDIALS >= 6.2; CVODE allows it under BDF only),
+through a third generated callback ``proj_c`` with CVODE's ``CVProjFn`` signature:
+after every step CVODE adds the correction it returns and projects its local error
+estimate with it (CVODE's defaults: every step, at most 10 failures per step). The
+output rows, interpolated between steps, are projected too, on a copy (the
+integrator's history is not touched); under Adams only they are. Without a
+compiled projection nothing changes.
 """
 
 from __future__ import annotations
