@@ -89,3 +89,36 @@ def test_stepper_of_cosimulation_projects_too():
         st.close()
     assert flag == OK and i == T.size
     assert max(np.abs(s.residual(y[:s.nz], t)).max() for t, y in zip(T, Y)) < 1e-8
+
+
+def test_compiled_projection_correction_and_error_projection():
+    # the correction closes the loop, moves only the dependent coordinates, and the
+    # projected error lies in the tangent space Φ_z e = 0 with e_i unchanged
+    from evcosim.multibody.projection import project_state
+    s = _system()
+    y = s.y0.copy()
+    rng = np.random.default_rng(1)
+    y[:s.nz] += 1e-6 * rng.standard_normal(s.nz)
+    corr, err = np.zeros_like(y), rng.standard_normal(y.size)
+    err0 = err.copy()
+    assert project_state(0.0, y, s.p, 1e-12, corr, err, True) == 0
+    assert np.abs(s.residual((y + corr)[:s.nz], 0.0)).max() < 1e-12
+    ind = s.partition[s.nd:].astype(int)
+    dep = s.partition[:s.nd].astype(int)
+    assert np.all(corr[ind] == 0.0) and np.all(corr[s.nz:] == 0.0) and np.abs(corr[dep]).max() > 1e-8
+    assert np.all(err[ind] == err0[ind]) and np.all(err[s.nz:] == err0[s.nz:])
+    J = s.jacobian((y + corr)[:s.nz], 0.0)
+    assert np.abs(J @ err[:s.nz]).max() < 1e-12 * np.abs(err).max()
+    assert np.abs(J @ err0[:s.nz]).max() > 1e-3                  # it was not tangent before
+
+
+def test_projection_that_cannot_succeed_fails_with_partial_results():
+    # a tolerance no residual meets: every projection fails, CVODE cuts the step and
+    # gives up with its flag; the result keeps the rows before and says why
+    s = _system()
+    prob = s.problem()
+    prob.projection_tol = -1.0
+    res = get_solver("cvode-bdf").solve(prob, T, SolverOptions())
+    assert res.status == "failed"
+    assert "CV_REPTD_PROJFUNC_ERR" in res.message and "at t = " in res.message
+    assert res.y.shape[0] >= 1 and np.all(res.y[0] == s.y0)
