@@ -73,3 +73,16 @@ def project_state(t, y, p, tol, corr, err, with_err):
         for i in range(nd):
             err[int(part[i])] = b[i]
     return 0
+
+
+@njit(cache=True)
+def project_block(t, y, p, tol, corr, err, with_err, x_offset, n_x, p_offset, n_p):
+    """:func:`project_state` for a problem holding the multibody state at
+    ``y[x_offset:x_offset + n_x]`` and its parameters at ``p[p_offset:p_offset + n_p]``
+    (a tightly coupled problem); the other entries of ``corr`` are zero and those of
+    ``err`` unchanged. A generated module binds the offsets in a function of the
+    ``OdeProblem.projection`` signature."""
+    for i in range(corr.size):
+        corr[i] = 0.0
+    a, b = x_offset, x_offset + n_x
+    return project_state(t, y[a:b], p[p_offset:p_offset + n_p], tol, corr[a:b], err[a:b], with_err)

@@ -122,3 +122,20 @@ def test_projection_that_cannot_succeed_fails_with_partial_results():
     assert res.status == "failed"
     assert "CV_REPTD_PROJFUNC_ERR" in res.message and "at t = " in res.message
     assert res.y.shape[0] >= 1 and np.all(res.y[0] == s.y0)
+
+
+def test_block_projection_at_offsets_matches():
+    # the multibody state and parameters embedded in a larger problem (as in tight coupling)
+    from evcosim.multibody.projection import project_block, project_state
+    s = _system()
+    y = s.y0.copy()
+    y[:s.nz] += 1e-6
+    c1, e1 = np.zeros_like(y), np.linspace(-1.0, 1.0, y.size)
+    assert project_state(0.0, y, s.p, 1e-12, c1, e1, True) == 0
+    Y = np.concatenate([[7.0, 8.0], y, [9.0]])
+    P = np.concatenate([[1.0, 2.0, 3.0], s.p, [4.0]])
+    c2 = np.full(Y.size, np.nan)
+    e2 = np.concatenate([[5.0, 6.0], np.linspace(-1.0, 1.0, y.size), [7.0]])
+    assert project_block(0.0, Y, P, 1e-12, c2, e2, True, 2, y.size, 3, s.p.size) == 0
+    assert np.array_equal(c2[2:-1], c1) and np.all(c2[[0, 1, -1]] == 0.0)
+    assert np.array_equal(e2[2:-1], e1) and list(e2[[0, 1, -1]]) == [5.0, 6.0, 7.0]
