@@ -160,9 +160,6 @@ _PROTOS = {
 #: a problem with a compiled ``projection`` cannot run on this path.
 _PROJ_PROTOS = {
     "CVodeSetProjFn": (_int, [_vp, _vp]),
-    "CVodeSetProjErrEst": (_int, [_vp, _int]),
-    "CVodeSetProjFrequency": (_int, [_vp, _long]),
-    "CVodeSetMaxNumProjFails": (_int, [_vp, _int]),
     "CVodeGetNumProjEvals": (_int, [_vp, _c.POINTER(_long)]),
     "CVodeGetNumProjFails": (_int, [_vp, _c.POINTER(_long)]),
 }
