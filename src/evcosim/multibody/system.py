@@ -371,7 +371,8 @@ class MultibodySystem:
                           atol=self.subsystem().atol, state_names=self.state_names)
         if project:
             prob.project = self.projector(prob.p)
-            prob.projection, prob.projection_tol = project_state, self.project_tol  # CVODE's
+            if self.nm:   # CVODE's projection, for models with loops or drives
+                prob.projection, prob.projection_tol = project_state, self.project_tol
         return prob
 
     def python_rhs(self, u_fn=None):
