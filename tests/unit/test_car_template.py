@@ -20,8 +20,8 @@ from scipy.optimize import brentq, fsolve
 from evcosim import cli
 from evcosim.errors import ConfigError
 from evcosim.multibody import MultibodySystem
-from evcosim.vehicle.car3d import car_model, layout, load_car, static_checks
-from evcosim.vehicle.car3d.curves import kinematic_system, sweep
+from evcosim.vehicle.car3d import car_model, hand_wheel_to_rack, layout, load_car, static_checks
+from evcosim.vehicle.car3d.curves import kinematic_system, steer_per_rack, sweep, wheel_angles
 from evcosim.vehicle.car3d.data import CarData, built_in_car_path, car_from_text
 
 G = 9.81
@@ -185,6 +185,51 @@ def test_steer_matches_a_rotation_about_the_kingpin_axis(curves, raw, car):
     hand_wheel = ratio * abs(curves.gains["steer_per_rack_rad_per_m"]) * 0.01       # for 10 mm of rack
     pinion = 0.01 / car["steering"]["rack_gain_m_per_rad"]
     assert curves.gains["column_ratio"] == pytest.approx(hand_wheel / pinion, rel=1e-12)
+
+
+# --- the driver's steering input -----------------------------------------------------------
+def test_input_driven_rack_declares_its_inputs_with_units(car):
+    sub = MultibodySystem(car_model(car, rack="input")).subsystem("car")
+    names = ("steer_rack", "steer_rack_rate", "steer_rack_acc")
+    assert set(names) <= set(sub.inputs)
+    assert [sub.units[n] for n in names] == ["m", "m/s", "m/s^2"]
+    assert "steer_rack" not in MultibodySystem(car_model(car)).subsystem("car").inputs
+
+
+@pytest.mark.parametrize("i", [1, 6])        # rack travels -60 mm and +40 mm of the 9-point sweep
+def test_input_driven_rack_closes_to_the_sweep_steer(car, curves, i):
+    model = car_model(car, rack="input")
+    sub = MultibodySystem(model).subsystem("car")
+    u = np.zeros(len(sub.inputs))
+    u[list(sub.inputs).index("steer_rack")] = curves.rack[i]
+    mbs = MultibodySystem(model, u0=u)
+    assert mbs.z0[mbs.cindex["rack"]] == pytest.approx(curves.rack[i], abs=1e-12)
+    assert np.abs(mbs.residual(mbs.z0)).max() < 1e-10
+    for tag in ("fl", "fr"):
+        assert wheel_angles(mbs, mbs.z0, tag)[2] == pytest.approx(curves.steer[tag][i], abs=1e-9)
+
+
+def test_hand_wheel_to_rack_from_the_data(car, raw, curves, system):
+    st = raw["steering"]
+    ds = curves.gains["steer_per_rack_rad_per_m"]
+    hw = np.radians([-90.0, 15.0, 30.0])
+    # by hand: column = ratio * gain * |ds|, pinion = hw / column, rack = gain * pinion,
+    # signed so that a positive hand-wheel angle steers left (ds < 0: the rack moves right)
+    column = st["overall_steering_ratio"] * st["rack_gain_m_per_rad"] * abs(ds)
+    expect = -st["rack_gain_m_per_rad"] * hw / column
+    assert ds < 0
+    assert hand_wheel_to_rack(car, hw, steer_per_rack=ds) == pytest.approx(expect, rel=1e-14)
+    # the definition of the overall ratio: hand-wheel angle / mean road-wheel angle about
+    # the centre; with the local gain, 15 deg of hand wheel closes to 1 deg of mean steer
+    # up to the cubic term of the steer curve (the mean of left and right is odd in the rack)
+    local = steer_per_rack(car, system)
+    r = hand_wheel_to_rack(car, np.radians(15.0), steer_per_rack=local)
+    z = system.z0.copy()
+    z[system.cindex["rack"]] = r
+    z = system.assemble(z, fixed=system.model.independent, tol=1e-13)
+    mean = np.mean([wheel_angles(system, z, tag)[2] for tag in ("fl", "fr")])
+    assert np.degrees(mean) == pytest.approx(15.0 / st["overall_steering_ratio"], rel=1e-3)
+    assert hand_wheel_to_rack(car, np.radians(15.0)) == pytest.approx(r, rel=1e-12)
 
 
 # --- layout and static checks -------------------------------------------------------------

@@ -24,7 +24,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ...multibody import MultibodySystem
-from .template import CORNERS, RACK, SUSPENSIONS, car_model
+from .template import CORNERS, RACK, SUSPENSIONS, car_model, column_ratio
 
 SIDE = {tag: s for tag, _, s in CORNERS}
 AXLES = {"front": ("fl", "fr"), "rear": ("rl", "rr")}
@@ -160,10 +160,22 @@ def gains(c: Curves, car) -> dict:
             g[f"toe_gain_{tag}_rad_per_m"] = _slope_at_zero(c.travel[axle], c.toe[tag])
     ds = 0.5 * (_slope_at_zero(c.rack, c.steer["fl"]) + _slope_at_zero(c.rack, c.steer["fr"]))
     g["steer_per_rack_rad_per_m"] = ds
-    st = car["steering"]
-    # the sign of ds is the direction convention of the rack; the ratio is a magnitude
-    g["column_ratio"] = st["overall_steering_ratio"] * st["rack_gain_m_per_rad"] * abs(ds)
+    g["column_ratio"] = column_ratio(car, ds)
     return g
+
+
+def steer_per_rack(car, system=None, step_m: float = 1e-5) -> float:
+    """Mean front road-wheel steer per rack travel [rad/m] at the design position: a
+    central difference over rack travels +- ``step_m`` (chassis, arms and spins held,
+    loops closed). ``system``: a :func:`kinematic_system` to reuse."""
+    system = system or kinematic_system(car)
+    z = system.z0.copy()
+    mean = []
+    for r in (step_m, -step_m):
+        z[system.cindex[RACK]] = r
+        zc, _ = _closed(system, z, system.model.independent)
+        mean.append(np.mean([wheel_angles(system, zc, tag)[2] for tag in AXLES["front"]]))
+    return float((mean[0] - mean[1]) / (2 * step_m))
 
 
 def format_curves(c: Curves) -> str:

@@ -7,9 +7,9 @@ chassis coordinates, x forward, y left, z up):
 * ``chassis`` on a floating joint from the ground (6 coordinates, ``zyx`` angles);
 * ``rack`` on a prismatic joint along the chassis y axis (positive: the rack moves
   left), driven by the engine's driven-coordinate mechanism (held at 0 by default,
-  or any :class:`~evcosim.multibody.Driven` law of time); the steering input of a
-  driver will replace this law through :func:`rack_drive` once the engine has
-  input-driven coordinates;
+  any :class:`~evcosim.multibody.Driven` law of time, or the inputs ``steer_rack``,
+  ``steer_rack_rate``, ``steer_rack_acc`` of a driver: see :func:`rack_drive`;
+  :func:`hand_wheel_to_rack` turns a hand-wheel angle into rack travel);
 * per corner a suspension from :data:`SUSPENSIONS` (the data file names it):
   ``double_wishbone`` (upper and lower arms on revolute joints to the chassis, the
   upright on a spherical joint on the lower arm, the upper ball joint a spherical
@@ -240,24 +240,59 @@ SUSPENSIONS: dict[str, type[Suspension]] = {"double_wishbone": DoubleWishbone, "
 """Suspension templates by the name a data file gives in ``template``."""
 
 RACK = "rack"
+STEER_INPUT = "steer_rack"
+"""Name of the rack's input with ``rack="input"``: inputs ``steer_rack`` [m],
+``steer_rack_rate`` [m/s], ``steer_rack_acc`` [m/s^2]."""
+
+RACK_DRIVES = {
+    "hold": lambda: Driven(RACK, kind="constant", value=0.0),
+    "input": lambda: Driven(RACK, kind="input", input=STEER_INPUT),
+}
+"""Named rack drives of :func:`rack_drive`."""
 
 
 def rack_drive(car, law: Driven | str | None = "hold"):
     """The steering rack's drive: ``"hold"`` keeps it at 0 (a constant driven
-    coordinate), a :class:`Driven` on coordinate ``rack`` gives any law of time, None
-    leaves the rack free (an independent coordinate, as for the kinematic sweeps).
-
-    This is the seam for the driver's steering input: once the engine has
-    input-driven coordinates, the rack follows the hand-wheel angle through
-    ``rack = rack_gain_m_per_rad * hand_wheel_angle / column_ratio`` (see
-    :func:`column_ratio`) here, and nothing else in the template changes."""
-    if law is None:
-        return None
-    if isinstance(law, Driven):
+    coordinate), ``"input"`` makes it follow the subsystem inputs ``steer_rack`` [m],
+    ``steer_rack_rate`` [m/s] and ``steer_rack_acc`` [m/s^2] (a driver's smooth
+    signal and its first two derivatives; :func:`hand_wheel_to_rack` converts a
+    hand-wheel angle), a :class:`Driven` on coordinate ``rack`` gives any law of
+    time, None leaves the rack free (an independent coordinate, as for the
+    kinematic sweeps)."""
+    if law is None or isinstance(law, Driven):
         return law
-    if law == "hold":
-        return Driven(RACK, kind="constant", value=0.0)
-    raise ValueError(f"rack drive {law!r}: use 'hold', a Driven law of time or None")
+    if isinstance(law, str) and law in RACK_DRIVES:
+        return RACK_DRIVES[law]()
+    raise ValueError(f"rack drive {law!r}: use {', '.join(map(repr, RACK_DRIVES))}, a Driven law of time or None")
+
+
+def column_ratio(car, steer_per_rack: float) -> float:
+    """Steering-column ratio [-] (hand-wheel angle per pinion angle) that gives the
+    data's ``steering.overall_steering_ratio`` (hand-wheel angle per mean road-wheel
+    angle about the centre) with the rack gain ``steering.rack_gain_m_per_rad``
+    (rack travel per pinion angle) and the kinematic gain ``steer_per_rack``
+    [rad/m] (mean front road-wheel steer per rack travel at the design position;
+    its sign is the rack's direction convention, the ratio is a magnitude)."""
+    st = car["steering"]
+    return st["overall_steering_ratio"] * st["rack_gain_m_per_rad"] * abs(steer_per_rack)
+
+
+def hand_wheel_to_rack(car, hand_wheel_angle, steer_per_rack: float | None = None):
+    """Rack travel [m] (positive left, the ``steer_rack`` input) for a hand-wheel
+    angle [rad] (scalar or array; positive counter-clockwise, steering to the left,
+    as ISO 8855): pinion angle = hand-wheel angle / :func:`column_ratio`, rack
+    travel = ``rack_gain_m_per_rad`` * pinion angle, signed so that a positive
+    hand-wheel angle steers the front wheels to the left. The result is linear, so
+    the rate and acceleration inputs convert with the same function.
+
+    ``steer_per_rack`` [rad/m]: the kinematic gain at the design position (default:
+    :func:`evcosim.vehicle.car3d.curves.steer_per_rack`, computed from the
+    template)."""
+    if steer_per_rack is None:
+        from .curves import steer_per_rack as gain
+        steer_per_rack = gain(car)
+    pinion = np.asarray(hand_wheel_angle, float) / column_ratio(car, steer_per_rack)
+    return np.sign(steer_per_rack) * car["steering"]["rack_gain_m_per_rad"] * pinion
 
 
 def car_model(car, rack: Driven | str | None = "hold", name: str | None = None) -> Model:
