@@ -221,14 +221,15 @@ def test_hand_wheel_to_rack_from_the_data(car, raw, curves, system):
     assert hand_wheel_to_rack(car, hw, steer_per_rack=ds) == pytest.approx(expect, rel=1e-14)
     # the definition of the overall ratio: hand-wheel angle / mean road-wheel angle about
     # the centre; with the local gain, 15 deg of hand wheel closes to 1 deg of mean steer
-    # up to the cubic term of the steer curve (the mean of left and right is odd in the rack)
+    # up to the cubic term of the steer curve (the mean of left and right is odd in the
+    # rack): a relative error growing as the rack travel squared, 3.7e-5 here
     local = steer_per_rack(car, system)
     r = hand_wheel_to_rack(car, np.radians(15.0), steer_per_rack=local)
     z = system.z0.copy()
     z[system.cindex["rack"]] = r
     z = system.assemble(z, fixed=system.model.independent, tol=1e-13)
     mean = np.mean([wheel_angles(system, z, tag)[2] for tag in ("fl", "fr")])
-    assert np.degrees(mean) == pytest.approx(15.0 / st["overall_steering_ratio"], rel=1e-3)
+    assert np.degrees(mean) == pytest.approx(15.0 / st["overall_steering_ratio"], rel=1e-4)
     assert hand_wheel_to_rack(car, np.radians(15.0)) == pytest.approx(r, rel=1e-12)
 
 
