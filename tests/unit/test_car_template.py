@@ -18,7 +18,7 @@ import yaml
 from scipy.optimize import brentq, fsolve
 
 from evcosim import cli
-from evcosim.errors import ConfigError
+from evcosim.errors import ConfigError, ModelError
 from evcosim.multibody import MultibodySystem
 from evcosim.vehicle.car3d import car_model, hand_wheel_to_rack, layout, load_car, static_checks
 from evcosim.vehicle.car3d.curves import kinematic_system, steer_per_rack, sweep, wheel_angles
@@ -231,6 +231,8 @@ def test_hand_wheel_to_rack_from_the_data(car, raw, curves, system):
     mean = np.mean([wheel_angles(system, z, tag)[2] for tag in ("fl", "fr")])
     assert np.degrees(mean) == pytest.approx(15.0 / st["overall_steering_ratio"], rel=1e-4)
     assert hand_wheel_to_rack(car, np.radians(15.0)) == pytest.approx(r, rel=1e-12)
+    with pytest.raises(ModelError, match="the rack does not steer the wheels"):
+        hand_wheel_to_rack(car, 0.1, steer_per_rack=0.0)
 
 
 # --- layout and static checks -------------------------------------------------------------

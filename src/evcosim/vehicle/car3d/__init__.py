@@ -5,4 +5,5 @@ into a multibody model (:mod:`.template`) and the suspension kinematic curves
 from .data import CarData, built_in_cars, load_car
 from .template import SUSPENSIONS, car_model, hand_wheel_to_rack, layout, static_checks
 
-__all__ = ["CarData", "SUSPENSIONS", "built_in_cars", "car_model", "hand_wheel_to_rack", "layout", "load_car", "static_checks"]
+__all__ = ["CarData", "SUSPENSIONS", "built_in_cars", "car_model", "hand_wheel_to_rack", "layout", "load_car",
+           "static_checks"]

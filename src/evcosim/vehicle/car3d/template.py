@@ -37,7 +37,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ...errors import ConfigError
+from ...errors import ConfigError, ModelError
 from ...multibody import Body, Cut, Driven, Joint, JointForce, Model, MultibodyError, Spring, Wrench
 
 CORNERS = (("fl", "front_suspension", 1.0), ("fr", "front_suspension", -1.0),
@@ -287,10 +287,14 @@ def hand_wheel_to_rack(car, hand_wheel_angle, steer_per_rack: float | None = Non
 
     ``steer_per_rack`` [rad/m]: the kinematic gain at the design position (default:
     :func:`evcosim.vehicle.car3d.curves.steer_per_rack`, computed from the
-    template)."""
+    template, which builds the kinematic model: compute it once and pass it for
+    repeated calls)."""
     if steer_per_rack is None:
         from .curves import steer_per_rack as gain
         steer_per_rack = gain(car)
+    if not steer_per_rack:
+        raise ModelError(f"car {car.name!r}: the rack does not steer the wheels (steer per rack travel "
+                         f"{steer_per_rack!r} rad/m), so no hand-wheel angle maps onto it")
     pinion = np.asarray(hand_wheel_angle, float) / column_ratio(car, steer_per_rack)
     return np.sign(steer_per_rack) * car["steering"]["rack_gain_m_per_rad"] * pinion
 
