@@ -65,6 +65,11 @@ class Subsystem:
         inputs are known at the time the outputs are needed.
     atol : ndarray, shape (n_x,)
         Absolute tolerance scale of each state, in its unit.
+    block_projection : numba dispatcher or None
+        Optional ``(t, y, p, tol, corr, err, with_err, x_offset, n_x, p_offset, n_p)
+        -> int``: the projection of this subsystem's states onto its constraints
+        inside a larger problem (see ``OdeProblem.projection``); tight coupling binds
+        the offsets. ``projection_tol`` is its tolerance.
     meta : dict
         Human-readable parameters (name -> value with unit) for reports.
     """
@@ -86,6 +91,8 @@ class Subsystem:
     event_messages: tuple[str, ...] = ()
     atol: np.ndarray | None = None
     meta: dict = field(default_factory=dict)
+    block_projection: Callable | None = None
+    projection_tol: float = 1e-12
 
     def __post_init__(self):
         object.__setattr__(self, "params", np.ascontiguousarray(self.params, dtype=np.float64))

@@ -12,7 +12,8 @@ system has y = [x_1; ...; x_k] and p = [p_1; ...; p_k]. One evaluation:
 3. derivatives dx_j = f_j(t, x_j, u_j).
 
 The assembly is emitted as Python source (a module with ``rhs``, ``outputs`` and
-``events``, each ``@njit(cache=True)``) importing the subsystems' compiled
+``events``, each ``@njit(cache=True)``, and ``projection`` when a member offers a
+block projection onto its constraints) importing the subsystems' compiled
 functions, so the whole right-hand side is a single compiled function with no
 Python between the sub-models; the module is written once per topology into the
 cache folder and loaded from there afterwards (numba caches its machine code).
@@ -246,8 +247,37 @@ class Assembly:
                 a, b = self.v_slices[s_.name]
                 va, _ = self.v_scratch[s_.name]
                 L.append(f"        out[i, {a}:{b}] = p[{va}:{va + s_.n_v}]")
+        L += self._projection_source(idx)
         L.append("")
         return "\n".join(L)
+
+    @property
+    def projecting(self) -> list[Subsystem]:
+        """The members that offer a block projection (``Subsystem.block_projection``)."""
+        return [s for s in self.subsystems if s.block_projection is not None]
+
+    def _projection_source(self, idx) -> list[str]:
+        """``projection`` (the ``OdeProblem.projection`` signature) applying each
+        projecting member's block projection to its slice of y, its parameter block
+        read from the bounds in p at run time; nothing without such a member, so the
+        source of every other assembly is unchanged."""
+        if not self.projecting:
+            return []
+        imp = [f"from {_module_of(s.block_projection)} import {_name_of(s.block_projection)} as _j{idx[s.name]}"
+               for s in self.projecting]
+        L = imp + ["", "@njit(cache=True)", "def projection(t, y, p, tol, corr, err, with_err):",
+             "    for i in range(corr.size):",
+             "        corr[i] = 0.0"]
+        for s in self.projecting:
+            k = idx[s.name]
+            a, b = self.x_slices[s.name]
+            L += [f"    pa, pb = int(p[{self.bounds_at + k}]), int(p[{self.bounds_at + k + 1}])",
+                  f"    f = _j{k}(t, y[{a}:{b}], p[pa:pb], tol, corr[{a}:{b}], err[{a}:{b}], with_err, "
+                  f"0, {b - a}, 0, pb - pa)",
+                  "    if f != 0:",
+                  "        return f"]
+        L.append("    return 0")
+        return L
 
     def module(self) -> ModuleType:
         """The generated module, written to the cache folder once and imported."""
@@ -278,12 +308,16 @@ class Assembly:
 
     def problem(self, t0: float = 0.0, y0=None, p=None, project=None) -> OdeProblem:
         m = self.module()
-        return OdeProblem(rhs=m.rhs, p=self.params if p is None else p,
+        prob = OdeProblem(rhs=m.rhs, p=self.params if p is None else p,
                           y0=self.x0 if y0 is None else y0, t0=t0,
                           events=m.events if self.n_events else None,
                           event_names=tuple(self.event_names),
                           event_messages=tuple(self.event_messages),
                           atol=self.atol, state_names=self.state_names, project=project)
+        if self.projecting:   # CVODE's projection onto the members' constraints
+            prob.projection = m.projection
+            prob.projection_tol = min(s.projection_tol for s in self.projecting)
+        return prob
 
     def series(self, t: np.ndarray, y: np.ndarray, p=None) -> tuple[np.ndarray, np.ndarray]:
         """Stacked outputs (m, n_v) and dy/dt (m, n_x) at each row of (t, y), in one pass."""

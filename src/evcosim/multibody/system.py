@@ -34,7 +34,7 @@ from .kinematics import (constraint_jacobian, constraint_phit, constraint_residu
                          factor_dependent, forward_positions, forward_velocities, kinematics,
                          project_positions, velocity_transform)
 from .model import GROUND, Model, MultibodyError, Spring, UserForce
-from .projection import project_state
+from .projection import project_block, project_state
 
 
 class MultibodySystem:
@@ -374,6 +374,10 @@ class MultibodySystem:
         # drive forces need the dynamics, which depend on every input: feedthrough, and
         # the outputs and derivatives computed in one evaluation
         drives = any(d.output_force for d in self.model.driven)
+        # the compiled projection sees the constant inputs only (UCONST): a coordinate
+        # driven by a coupled input would be projected onto the wrong value, so such a
+        # model offers none (the assembled problem then runs as before)
+        block = bool(self.nm) and not any(d.kind == "input" for d in self.model.driven)
         return Subsystem(name=name or self.model.name, states=self.state_names,
                          inputs=self.cm.inputs, outputs=self.cm.outputs, units=units,
                          params=self.p, x0=self.y0, derivatives=derivatives, outputs_fn=outputs,
@@ -382,7 +386,9 @@ class MultibodySystem:
                          quadrature=("W_nc",) if self.work_state else (), atol=atol,
                          meta={"bodies": len(self.model.bodies), "joints": len(self.model.joints),
                                "coordinates": self.nz, "independent": self.independent,
-                               "constraints": self.nm})
+                               "constraints": self.nm},
+                         block_projection=project_block if block else None,
+                         projection_tol=self.project_tol)
 
     def set_inputs(self, u) -> None:
         """Constant inputs used by :meth:`problem` (standalone runs without coupling)."""
