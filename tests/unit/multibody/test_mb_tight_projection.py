@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from evcosim.coupling.tight import Assembly
-from evcosim.multibody import MultibodySystem
+from evcosim.multibody import Driven, MultibodySystem
 from evcosim.multibody import examples as ex
 from evcosim.multibody.model import JointForce
 from evcosim.solvers import cvode_native
@@ -57,6 +57,12 @@ def test_assembly_offers_the_projection_of_its_loop_member_only():
     # an assembly without a constrained member: no projection, source without one
     open_only = Assembly([MultibodySystem(ex.pendulum()).subsystem("pend")], [])
     assert open_only.problem().projection is None and "def projection" not in open_only.source()
+    # a coordinate driven by an input would be projected onto the constant inputs: none
+    base = replace(ex.slider_crank(omega0=0.0), independent=())
+    timed = replace(base, driven=(Driven("crank", "harmonic", offset=0.4, amplitude=0.3),))
+    by_input = replace(base, driven=(Driven("crank", "input"),))
+    assert MultibodySystem(timed).subsystem().block_projection is not None
+    assert MultibodySystem(by_input).subsystem().block_projection is None
 
 
 def test_loop_residual_with_the_assembled_projection_and_drift_without():
