@@ -20,13 +20,9 @@ pytest.importorskip("pythonfmu")
 from evcosim.cli import main
 from evcosim.fmi.cosim import cosimulate, native_unit, run_connection_file
 from evcosim.fmi.export import build_fmu
-from _connection import native_connection_file
+from _connection import PAIRS as CONNECTIONS, native_connection_file
 
 HERE = Path(__file__).resolve().parent
-CONNECTIONS = [("vehicle.omega_axle", "powertrain.omega_axle"), ("powertrain.T_axle", "vehicle.T_axle"),
-               ("powertrain.T_brake_front", "vehicle.T_brake_front"),
-               ("powertrain.T_brake_rear", "vehicle.T_brake_rear"),
-               ("driver.gas", "powertrain.gas"), ("driver.brake", "powertrain.brake")]
 #: a binary-exact macro step: an external master's communication times (libcosim counts
 #: integer nanoseconds) are then the project master's to the bit, also at the pedal
 #: schedule's kinks (with H = 0.01 they differ by an ulp there, and the runs by 3e-7)

@@ -17,12 +17,9 @@ from evcosim.errors import ModelError
 from evcosim.fmi.cosim import cosimulate, native_unit, run_connection_file
 from evcosim.fmi.export import build_fmu
 from evcosim.fmi.unit import FmuUnit
+from _connection import PAIRS as CONNECTIONS
 
 H, T_END = 0.01, 4.0
-CONNECTIONS = [("vehicle.omega_axle", "powertrain.omega_axle"), ("powertrain.T_axle", "vehicle.T_axle"),
-               ("powertrain.T_brake_front", "vehicle.T_brake_front"),
-               ("powertrain.T_brake_rear", "vehicle.T_brake_rear"),
-               ("driver.gas", "powertrain.gas"), ("driver.brake", "powertrain.brake")]
 SEQUENCE = ["driver", "vehicle", "powertrain"]
 
 
