@@ -2,8 +2,9 @@
 into a multibody model (:mod:`.template`) and the suspension kinematic curves
 (:mod:`.curves`)."""
 
-from .data import CarData, built_in_cars, load_car
-from .template import SUSPENSIONS, car_model, hand_wheel_to_rack, layout, static_checks
+from ..._lazy import lazy_exports
 
-__all__ = ["CarData", "SUSPENSIONS", "built_in_cars", "car_model", "hand_wheel_to_rack", "layout", "load_car",
-           "static_checks"]
+__getattr__, __dir__, __all__ = lazy_exports(__name__, {
+    "data": ("CarData", "built_in_cars", "load_car"),
+    "template": ("SUSPENSIONS", "car_model", "hand_wheel_to_rack", "layout", "static_checks"),
+})

@@ -13,12 +13,11 @@ Typical use::
     fx, fy, mz = forces(p, 0.05, 0.02, 4000.0, 0.0, 1.0, 1.0)
 """
 
-from .mf import (coefficient_array, combined_weights, forces, fx_pure, fy_pure, mirrored, mz_pure,
-                 offset_fade, overturning_moment, rolling_moment, slip_stiffnesses)
-from .tir import DEFAULT_TYRE, SHIPPED, TyreData, borrow_blocks, load_tyre, read_tir, shipped_tyre
-from .transient import effective_slips, low_speed_damping, relaxation_lengths, slip_rates
+from ..._lazy import lazy_exports
 
-__all__ = ["DEFAULT_TYRE", "SHIPPED", "TyreData", "borrow_blocks", "coefficient_array", "combined_weights",
-           "effective_slips", "forces", "fx_pure", "fy_pure", "load_tyre", "low_speed_damping", "mirrored",
-           "mz_pure", "offset_fade", "overturning_moment", "read_tir", "relaxation_lengths", "rolling_moment",
-           "shipped_tyre", "slip_rates", "slip_stiffnesses"]
+__getattr__, __dir__, __all__ = lazy_exports(__name__, {
+    "mf": ("coefficient_array", "combined_weights", "forces", "fx_pure", "fy_pure", "mirrored", "mz_pure",
+           "offset_fade", "overturning_moment", "rolling_moment", "slip_stiffnesses"),
+    "tir": ("DEFAULT_TYRE", "SHIPPED", "TyreData", "borrow_blocks", "load_tyre", "read_tir", "shipped_tyre"),
+    "transient": ("effective_slips", "low_speed_damping", "relaxation_lengths", "slip_rates"),
+})
