@@ -71,8 +71,7 @@ def default_outdir(model) -> Path:
 
 def cmd_run(args) -> int:
     from .results.writer import check_output_dir, write_result
-    from .scenarios.build import build_model
-    from .scenarios.build import refuse_unused
+    from .scenarios.build import build_model, refuse_unused
     from .simulate import run_model, solver_options
 
     if args.method:
