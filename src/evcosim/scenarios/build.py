@@ -141,14 +141,11 @@ def resolve(sc: Scenario) -> dict:
 
 #: keys a run uses only with some settings: key -> (used(cfg, fixed_step), who uses it);
 #: ``fixed_step`` says whether an integrator of the run takes a fixed step
+_ADAPTIVE = (lambda cfg, fixed: cfg["coupling"]["adaptive"] != "off",
+             "only the adaptive macro step (coupling.adaptive) uses it")
 USED_IF = {
     "solver.h_s": (lambda cfg, fixed: fixed, "only fixed-step integrators (rk4) take it"),
-    "coupling.rtol": (lambda cfg, fixed: cfg["coupling"]["adaptive"] != "off",
-                      "only the adaptive macro step (coupling.adaptive) uses it"),
-    "coupling.H_min_s": (lambda cfg, fixed: cfg["coupling"]["adaptive"] != "off",
-                         "only the adaptive macro step (coupling.adaptive) uses it"),
-    "coupling.H_max_s": (lambda cfg, fixed: cfg["coupling"]["adaptive"] != "off",
-                         "only the adaptive macro step (coupling.adaptive) uses it"),
+    **{f"coupling.{k}": _ADAPTIVE for k in ("rtol", "H_min_s", "H_max_s")},
 }
 
 
