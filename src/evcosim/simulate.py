@@ -190,9 +190,9 @@ def simulate(scenario: Scenario | str = "cycle", overrides: list[str] | str | No
     for k, v in solver_kwargs.items():
         if k not in SOLVER_KEYS:
             raise ConfigError(f"unknown solver option {k!r}", allowed=", ".join(SOLVER_KEYS))
-        if v is not None or k in ("h", "first_step", "max_step"):   # None: the method's choice
+        if v is not None:   # None: the method's choice
             key = SOLVER_KEYS[k]
-            v = v if v is None else SOLVER.by_key[key].check(v, key=f"solver.{key}", source=f"{k}={v!r}")
+            v = SOLVER.by_key[key].check(v, key=f"solver.{key}", source=f"{k}={v!r}")
         if k in ("h", "first_step", "max_step") and v == 0:
             v = None        # 0 means the method's choice, as in the [solver] section
         setattr(options, k, v)
