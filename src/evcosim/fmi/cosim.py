@@ -153,6 +153,11 @@ def _lines(path):
     return key_lines(read_text(path))
 
 
+def _line(lines: dict, key: str):
+    """The line of ``key`` in a connection file, else that of its table."""
+    return lines.get(key, lines.get(key.split(".")[0]))
+
+
 def _place(exc: ConfigError, src: str, lines: dict) -> ConfigError:
     """A ConfigError without a place, named by the file's key and placed on its line."""
     key, detail = exc.key, exc.detail
@@ -161,7 +166,7 @@ def _place(exc: ConfigError, src: str, lines: dict) -> ConfigError:
         key = f"cosim.{FILE_KEY.get(k, k)}"
         if k in FILE_KEY and len(k) > 1:      # the message's own mention of the internal name
             detail = re.sub(rf"\b{k}\b", FILE_KEY[k], detail)
-    line = lines.get(key, lines.get(key.split(".")[0])) if key else None
+    line = _line(lines, key) if key else None
     return ConfigError(detail, key=key, source=src, line=line, allowed=exc.allowed)
 
 
@@ -182,8 +187,7 @@ def load_connection_file(path):
         raise ConfigError(f"not valid TOML: {exc}", source=src, line=int(m.group(1)) if m else None) from None
 
     def fail(msg, key, allowed=None):
-        return ConfigError(msg, key=key, source=src, line=lines.get(key, lines.get(key.split(".")[0])),
-                           allowed=allowed)
+        return ConfigError(msg, key=key, source=src, line=_line(lines, key), allowed=allowed)
 
     def typed(value, kind, key, allowed):
         if not isinstance(value, kind) or (kind is list and not all(isinstance(v, str) for v in value)):
@@ -293,8 +297,7 @@ def load_connection_file(path):
         if not ok:
             raise fail(f"got {v!r}", f"cosim.{k}", "a finite number" if cast is float else "an integer")
         if k in SCHEMA_KEY:     # the range of the scenario's [coupling] key of the same meaning
-            f = fail("", f"cosim.{k}")
-            COUPLING.by_key[SCHEMA_KEY[k]].check(v, key=f.key, source=f.source, line=f.line)
+            COUPLING.by_key[SCHEMA_KEY[k]].check(v, key=f"cosim.{k}", source=src, line=_line(lines, f"cosim.{k}"))
         return cast(v)
 
     refresh = cs.get("refresh_feedthrough", True)
