@@ -37,7 +37,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import ConfigError
-from .base import OdeProblem, SolveResult, SolverOptions, SolverStats
+from .base import OdeProblem, SolveResult, SolverOptions, SolverStats, fixed_step_count
 
 _HERE = Path(__file__).resolve().parent
 _BIND_START, _BIND_END = "# <bindings>", "# </bindings>"
@@ -142,11 +142,12 @@ class CompiledSolver:
             if options.h is None or not options.h > 0:
                 raise ConfigError(f"solver {self.name!r} needs a fixed step h > 0", key="h")
             h0 = float(options.h)
-            n_steps = np.ceil((float(t_eval[-1]) - problem.t0) / h0 * (1 - 1e-12))
+            span = float(t_eval[-1]) - problem.t0
+            n_steps = fixed_step_count(span, h0)
             if n_steps > options.max_steps:   # known before the run: refused, not run into
-                raise ConfigError(f"(t_end - t0) / h = {float(t_eval[-1]) - problem.t0:g} s / {h0:g} s = "
+                raise ConfigError(f"(t_end - t0) / h = {span:g} s / {h0:g} s = "
                                   f"{n_steps:.3g} steps exceed max_steps = {options.max_steps}", key="solver.h_s",
-                                  allowed=f"at least {(float(t_eval[-1]) - problem.t0) / options.max_steps:.3g} s, "
+                                  allowed=f"at least {span / options.max_steps:.3g} s, "
                                   "or a larger solver.max_steps")
         else:
             h0 = float(options.first_step) if options.first_step else 0.0

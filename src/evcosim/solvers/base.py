@@ -110,6 +110,13 @@ class OdeProblem:
         return g
 
 
+def fixed_step_count(span: float, h: float) -> float:
+    """Steps of a fixed length ``h`` [s] that cover ``span`` [s], as a float (inf past
+    the float range); a span a rounding error above a whole number of steps does
+    not count one more."""
+    return float(np.ceil(span / h * (1 - 1e-12)))
+
+
 @dataclass
 class SolverOptions:
     """Options shared by every integrator.

@@ -64,6 +64,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ...errors import ConfigError, EvcosimError, ModelError
+from ...solvers.base import fixed_step_count
 from . import compiled
 from .graph import algebraic_loops, gauss_seidel_order
 from .polynomial import fit, power_integral, value
@@ -717,7 +718,7 @@ class Master:
         opts = self.options
         rate = max(self.rate.values())
         if opts.adaptive == "off":
-            n = math.ceil((t_end - t0) / opts.H * (1 - 1e-12)) + n_breakpoints
+            n = int(fixed_step_count(t_end - t0, opts.H)) + n_breakpoints
             if n * rate > opts.max_steps:
                 raise ConfigError(f"(t_end - t0) / H x rate = {t_end - t0:g} s / {opts.H:g} s x {rate} = "
                                   f"{n * rate:.3g} communication steps exceed max_steps = {opts.max_steps}",
