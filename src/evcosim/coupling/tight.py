@@ -193,7 +193,7 @@ class Assembly:
                 va, vb = self.v_scratch[s.name]
                 B.append(f"    u{k} = p[{ua}:{ub}]")
                 B.append(f"    v{k} = p[{va}:{vb}]")
-                B.append(f"    q{k} = p[int(p[{self.bounds_at + k}]):int(p[{self.bounds_at + k + 1}])]")
+                B.append("    q{} = p[{}:{}]".format(k, *self._bounds(k)))
             done, combined = set(), set()
             for name in self._order:
                 s = self.by_name[name]
@@ -251,6 +251,10 @@ class Assembly:
         L.append("")
         return "\n".join(L)
 
+    def _bounds(self, k: int) -> tuple[str, str]:
+        """Source of the run-time bounds (start, stop) in p of member k's parameter block."""
+        return f"int(p[{self.bounds_at + k}])", f"int(p[{self.bounds_at + k + 1}])"
+
     @property
     def projecting(self) -> list[Subsystem]:
         """The members that offer a block projection (``Subsystem.block_projection``)."""
@@ -271,7 +275,7 @@ class Assembly:
         for s in self.projecting:
             k = idx[s.name]
             a, b = self.x_slices[s.name]
-            L += [f"    pa, pb = int(p[{self.bounds_at + k}]), int(p[{self.bounds_at + k + 1}])",
+            L += ["    pa, pb = {}, {}".format(*self._bounds(k)),
                   f"    f = _j{k}(t, y[{a}:{b}], p[pa:pb], tol, corr[{a}:{b}], err[{a}:{b}], with_err, "
                   f"0, {b - a}, 0, pb - pa)",
                   "    if f != 0:",
