@@ -901,6 +901,14 @@ def _yaml_loader():
     return Loader
 
 
+def _yaml_error(e) -> tuple[str, int | None]:
+    """What a ``yaml.YAMLError`` says went wrong, and its 1-based line (None if unknown)."""
+    mark = getattr(e, "problem_mark", None)
+    what = " ".join(str(x) for x in (getattr(e, "context", None), getattr(e, "problem", None)) if x) \
+        or str(e).splitlines()[0]
+    return what, (mark.line + 1 if mark is not None else None)
+
+
 def _json_mapping(pairs):
     out = _Mapping()
     for k, v in pairs:
@@ -930,10 +938,8 @@ def load(path) -> Model:
         try:
             d = yaml.load(text, Loader=_yaml_loader())
         except yaml.YAMLError as e:
-            mark = getattr(e, "problem_mark", None)
-            what = " ".join(str(x) for x in (getattr(e, "context", None), getattr(e, "problem", None)) if x) \
-                or str(e).splitlines()[0]
-            line = f":{mark.line + 1}" if mark is not None else ""
+            what, line = _yaml_error(e)
+            line = f":{line}" if line is not None else ""
             raise MultibodyError(f"{path}{line}: not valid YAML: {what}") from None
     else:
         try:

@@ -222,15 +222,12 @@ def _validate(d, schema, path, source, header=None) -> dict:
 def car_from_text(text_: str, source: str) -> CarData:
     """Parse and validate the YAML ``text_`` of a car file named ``source``."""
     import yaml
-    from ...multibody.model import _yaml_loader
+    from ...multibody.model import _yaml_error, _yaml_loader
     try:
         d = yaml.load(text_, Loader=_yaml_loader())
     except yaml.YAMLError as e:
-        mark = getattr(e, "problem_mark", None)
-        what = " ".join(str(x) for x in (getattr(e, "context", None), getattr(e, "problem", None)) if x) \
-            or str(e).splitlines()[0]
-        raise ConfigError(f"not valid YAML: {what}", source=source,
-                          line=mark.line + 1 if mark is not None else None) from None
+        what, line = _yaml_error(e)
+        raise ConfigError(f"not valid YAML: {what}", source=source, line=line) from None
     return CarData(_validate(d, SCHEMA, "", source), source)
 
 
