@@ -110,10 +110,11 @@ def _name(value, what: str) -> str:
     return value
 
 
-def _choice(value, what: str, allowed) -> str:
-    if not isinstance(value, str) or value not in allowed:
-        raise MultibodyError(f"{what}: got {value!r}; allowed {sorted(allowed)}")
-    return value
+def _sequence(value, what: str, expected: str = "a list") -> tuple:
+    """``value`` (a list or other iterable, not a string or mapping) as a tuple."""
+    if isinstance(value, (str, dict)) or not hasattr(value, "__iter__"):
+        raise MultibodyError(f"{what}: expected {expected}, got {value!r}")
+    return tuple(value)
 
 
 def _vec3(value, what: str) -> tuple[float, float, float]:
@@ -340,10 +341,7 @@ class Coupling:
 
     def __post_init__(self):
         w = f"coupling {_name(self.name, 'coupling name')!r}"
-        cs = self.coordinates
-        if isinstance(cs, (str, dict)) or not hasattr(cs, "__iter__"):
-            raise MultibodyError(f"{w} coordinates: expected a list of coordinate names, got {cs!r}")
-        cs = tuple(cs)
+        cs = _sequence(self.coordinates, f"{w} coordinates", "a list of coordinate names")
         for c in cs:
             _name(c, f"{w} coordinates")
         if len(cs) < 2:
@@ -564,18 +562,13 @@ class Model:
             raise MultibodyError(f"model name: expected a string, got {self.name!r}")
         for key in ("bodies", "joints", "cuts", "forces", "driven", "output_bodies", "independent",
                     "couplings"):
-            v = getattr(self, key)
-            if isinstance(v, (str, dict)) or not hasattr(v, "__iter__"):
-                raise MultibodyError(f"{w} {key}: expected a list, got {v!r}")
-            object.__setattr__(self, key, tuple(v))
+            object.__setattr__(self, key, _sequence(getattr(self, key), f"{w} {key}"))
         for key in ("output_bodies", "independent"):
             for n in getattr(self, key):
                 _name(n, f"{w} {key}")
         if self.output_coordinates is not None:
-            v = self.output_coordinates
-            if isinstance(v, (str, dict)) or not hasattr(v, "__iter__"):
-                raise MultibodyError(f"{w} output_coordinates: expected a list, got {v!r}")
-            object.__setattr__(self, "output_coordinates", tuple(v))
+            object.__setattr__(self, "output_coordinates",
+                               _sequence(self.output_coordinates, f"{w} output_coordinates"))
             for n in self.output_coordinates:
                 _name(n, f"{w} output_coordinates")
         object.__setattr__(self, "gravity", _vec3(self.gravity, "gravity"))
