@@ -27,12 +27,11 @@ import numpy as np
 from ..solvers.base import OdeProblem
 from ..subsystem import Subsystem
 from .compile import H_NCUTROWS, H_ND, H_NI, H_PART, H_ROWS, H_UCONST, H_W_zd, compile_model
-from .kinematics import load_inputs
 from .dynamics import (derivatives, free_rhs, full_accelerations, new_workspace, outputs,
                        outputs_derivatives, rhs_kernel, spring_state)
 from .kinematics import (constraint_jacobian, constraint_phit, constraint_residual,
                          factor_dependent, forward_positions, forward_velocities, kinematics,
-                         project_positions, velocity_transform)
+                         load_inputs, project_positions, velocity_transform)
 from .model import GROUND, Model, MultibodyError, Spring, UserForce
 from .projection import project_block, project_state
 
