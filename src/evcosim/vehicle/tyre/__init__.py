@@ -13,12 +13,25 @@ Typical use::
     fx, fy, mz = forces(p, 0.05, 0.02, 4000.0, 0.0, 1.0, 1.0)
 """
 
-from .mf import (coefficient_array, combined_weights, forces, fx_pure, fy_pure, mirrored, mz_pure,
-                 offset_fade, overturning_moment, rolling_moment, slip_stiffnesses)
-from .tir import DEFAULT_TYRE, SHIPPED, TyreData, borrow_blocks, load_tyre, read_tir, shipped_tyre
-from .transient import effective_slips, low_speed_damping, relaxation_lengths, slip_rates
+from __future__ import annotations
+
+# the modules load on first use, so that registering ``evcosim tyre`` (tyre.cli) at
+# command-line start does not import numba
+_FROM = {"mf": ("coefficient_array", "combined_weights", "forces", "fx_pure", "fy_pure", "mirrored",
+                "mz_pure", "offset_fade", "overturning_moment", "rolling_moment", "slip_stiffnesses"),
+         "tir": ("DEFAULT_TYRE", "SHIPPED", "TyreData", "borrow_blocks", "load_tyre", "read_tir",
+                 "shipped_tyre"),
+         "transient": ("effective_slips", "low_speed_damping", "relaxation_lengths", "slip_rates")}
 
 __all__ = ["DEFAULT_TYRE", "SHIPPED", "TyreData", "borrow_blocks", "coefficient_array", "combined_weights",
            "effective_slips", "forces", "fx_pure", "fy_pure", "load_tyre", "low_speed_damping", "mirrored",
            "mz_pure", "offset_fade", "overturning_moment", "read_tir", "relaxation_lengths", "rolling_moment",
            "shipped_tyre", "slip_rates", "slip_stiffnesses"]
+
+
+def __getattr__(name):
+    for module, names in _FROM.items():
+        if name in names:
+            from importlib import import_module
+            return getattr(import_module(f".{module}", __name__), name)
+    raise AttributeError(name)

@@ -8,16 +8,16 @@ usual one-line :class:`~evcosim.errors.ConfigError` (exit 2).
 
 from __future__ import annotations
 
-import math
-
-import numpy as np
-
 
 def summary_rows(p, loads):
     """Per load [N]: (Fz, mu_x, mu_y, Kxk [N], Kya [N/rad], kappa at the Fx peak,
     |Fy| peak / Fz and the slip angle there [deg] on the alpha > 0 branch, sigma_k [m],
     sigma_a [m]) of coefficient array ``p`` (pure slip, gamma = 0; mu_x, mu_y are
     D/Fz, half the peak-to-peak span of the curves)."""
+    import math
+
+    import numpy as np
+
     from .mf import fx_pure, fy_pure, slip_stiffnesses
     from .transient import relaxation_lengths
     kap = np.linspace(-1.0, 1.0, 4001)
