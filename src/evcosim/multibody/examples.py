@@ -9,6 +9,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from .kinematics import harmonic
 from .model import Body, Coupling, Cut, Joint, JointForce, JointSpring, Model, Spring, Wrench
 
 G = 9.81
@@ -294,11 +295,7 @@ def harmonic_outputs(t, x, u, p, v):
     from p = [offset, amplitude, ω, phase] per signal (the arithmetic of a harmonic
     driven coordinate, so that both give the same numbers)."""
     for i in range(p.size // 4):
-        d = p[4 * i:4 * i + 4]
-        ph = d[2] * t + d[3]
-        v[3 * i] = d[0] + d[1] * np.sin(ph)
-        v[3 * i + 1] = d[1] * d[2] * np.cos(ph)
-        v[3 * i + 2] = -d[1] * d[2] * d[2] * np.sin(ph)
+        v[3 * i], v[3 * i + 1], v[3 * i + 2] = harmonic(p[4 * i:4 * i + 4], t)
 
 
 def harmonic_source(name: str, signal: str, offset=0.0, amplitude=1.0, frequency_hz=1.0, phase=0.0,

@@ -257,6 +257,14 @@ def point_accel0(Z, E, node, P, v, out):
 
 # --- driven coordinates -------------------------------------------------------------------
 @njit(cache=True, inline="always")
+def harmonic(d, t):
+    """(f, ḟ, f̈) of f = offset + amplitude sin(ω t + phase) at t [s], from
+    d = [offset, amplitude, ω (rad/s), phase (rad)]."""
+    ph = d[2] * t + d[3]
+    return d[0] + d[1] * math.sin(ph), d[1] * d[2] * math.cos(ph), -d[1] * d[2] * d[2] * math.sin(ph)
+
+
+@njit(cache=True, inline="always")
 def driven_value(p, i, t, ws):
     """(f, ḟ, f̈) of driven coordinate i at time t (input-driven: from the inputs in W_u)."""
     D = p[_o(p, H_DRV) + DRV_W * i:]
@@ -270,8 +278,7 @@ def driven_value(p, i, t, ws):
     if kind == DRV_CONSTANT:
         return d[0], 0.0, 0.0
     if kind == DRV_HARMONIC:
-        ph = d[2] * t + d[3]
-        return d[0] + d[1] * math.sin(ph), d[1] * d[2] * math.cos(ph), -d[1] * d[2] * d[2] * math.sin(ph)
+        return harmonic(d, t)
     tt = d[:n]
     if kind == DRV_TABLE:
         vv = d[n:2 * n]
