@@ -9,8 +9,7 @@ from __future__ import annotations
 _FROM = {"data": ("CarData", "built_in_cars", "load_car"),
          "template": ("SUSPENSIONS", "car_model", "hand_wheel_to_rack", "layout", "static_checks")}
 
-__all__ = ["CarData", "SUSPENSIONS", "built_in_cars", "car_model", "hand_wheel_to_rack", "layout", "load_car",
-           "static_checks"]
+__all__ = sorted(n for names in _FROM.values() for n in names)
 
 
 def __getattr__(name):

@@ -23,10 +23,7 @@ _FROM = {"mf": ("coefficient_array", "combined_weights", "forces", "fx_pure", "f
                  "shipped_tyre"),
          "transient": ("effective_slips", "low_speed_damping", "relaxation_lengths", "slip_rates")}
 
-__all__ = ["DEFAULT_TYRE", "SHIPPED", "TyreData", "borrow_blocks", "coefficient_array", "combined_weights",
-           "effective_slips", "forces", "fx_pure", "fy_pure", "load_tyre", "low_speed_damping", "mirrored",
-           "mz_pure", "offset_fade", "overturning_moment", "read_tir", "relaxation_lengths", "rolling_moment",
-           "shipped_tyre", "slip_rates", "slip_stiffnesses"]
+__all__ = sorted(n for names in _FROM.values() for n in names)
 
 
 def __getattr__(name):
