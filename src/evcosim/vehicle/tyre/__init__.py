@@ -13,11 +13,22 @@ Typical use::
     fx, fy, mz = forces(p, 0.05, 0.02, 4000.0, 0.0, 1.0, 1.0)
 """
 
-from ..._lazy import lazy_exports
+from __future__ import annotations
 
-__getattr__, __dir__, __all__ = lazy_exports(__name__, {
-    "mf": ("coefficient_array", "combined_weights", "forces", "fx_pure", "fy_pure", "mirrored", "mz_pure",
-           "offset_fade", "overturning_moment", "rolling_moment", "slip_stiffnesses"),
-    "tir": ("DEFAULT_TYRE", "SHIPPED", "TyreData", "borrow_blocks", "load_tyre", "read_tir", "shipped_tyre"),
-    "transient": ("effective_slips", "low_speed_damping", "relaxation_lengths", "slip_rates"),
-})
+# the modules load on first use, so that registering ``evcosim tyre`` (tyre.cli) at
+# command-line start does not import numba
+_FROM = {"mf": ("coefficient_array", "combined_weights", "forces", "fx_pure", "fy_pure", "mirrored",
+                "mz_pure", "offset_fade", "overturning_moment", "rolling_moment", "slip_stiffnesses"),
+         "tir": ("DEFAULT_TYRE", "SHIPPED", "TyreData", "borrow_blocks", "load_tyre", "read_tir",
+                 "shipped_tyre"),
+         "transient": ("effective_slips", "low_speed_damping", "relaxation_lengths", "slip_rates")}
+
+__all__ = sorted(n for names in _FROM.values() for n in names)
+
+
+def __getattr__(name):
+    for module, names in _FROM.items():
+        if name in names:
+            from importlib import import_module
+            return getattr(import_module(f".{module}", __name__), name)
+    raise AttributeError(name)
