@@ -56,7 +56,8 @@ class Subsystem:
     feedthrough : tuple of str
         Inputs on which the outputs depend directly (algebraic path u -> v).
     quadrature : tuple of str
-        State names that are pure energy integrals.
+        State names that are pure energy integrals: no derivative and no output
+        reads them (their Jacobian columns are zero).
     events_fn : numba dispatcher or None
         Stop events; ``event_names`` and ``event_messages`` describe them.
     outputs_derivatives_fn : numba dispatcher or None
@@ -76,6 +77,9 @@ class Subsystem:
         Typical magnitude of each state for the difference-quotient Jacobian of the
         compiled CVODE drivers (see ``OdeProblem.dq_scale``); None: CVODE's own
         increments, unless another member of a tightly coupled problem asks.
+    lightly_damped : bool
+        The subsystem has lightly damped oscillatory modes (see
+        ``OdeProblem.lightly_damped``); a problem with such a member is so.
     block_projection : numba dispatcher or None
         Optional ``(t, y, p, tol, corr, err, with_err, x_offset, n_x, p_offset, n_p)
         -> int``: the projection of this subsystem's states onto its constraints
@@ -106,6 +110,7 @@ class Subsystem:
     projection_tol: float = 1e-12
     report_flag: int = -1
     dq_scale: np.ndarray | None = None
+    lightly_damped: bool = False
 
     def __post_init__(self):
         object.__setattr__(self, "params", np.ascontiguousarray(self.params, dtype=np.float64))

@@ -153,3 +153,47 @@ def test_no_leak_over_many_runs(full_throttle):
         r = s.solve(pr, t, o)
     assert r.success
     assert _rss_kb() - before < 2048  # kB; leaking the SUNDIALS objects would cost ~4 MB here
+
+
+def test_stability_limit_detection_for_lightly_damped_problems():
+    """A 200 rad/s oscillator at damping ratio 0.02 (eigenvalues 88.9 deg from the
+    negative real axis, outside the stability wedges of BDF3 to BDF5) beside a slow
+    decay: once the oscillation has died out, BDF at order 5 would take the slow mode
+    in long steps that the fast eigenvalues do not allow. With ``lightly_damped`` it
+    detects the stability limit and lowers its order: far fewer steps (measured
+    5054 against 61 599), both runs within their tolerance of the closed form
+    (measured 2.2e-6 and 2.1e-10 on the slow mode)."""
+    from scipy.linalg import expm
+    w, z, lam = 200.0, 0.02, -0.02
+    A = np.array([[0.0, 1.0, 0.0], [-w * w, -2.0 * z * w, 0.0], [0.0, 0.0, lam]])
+    t = np.linspace(0.0, 200.0, 101)
+    y0 = np.array([1e-3, 0.0, 1.0])
+    exact = np.array([expm(A * ti) @ y0 for ti in t])
+    steps = {}
+    for flag in (False, True):
+        pr = OdeProblem(rhs=linear, p=A.ravel(), y0=y0, lightly_damped=flag)
+        r = cvode_native.NativeCvodeBDF().solve(pr, t, SolverOptions(rtol=1e-6, atol=1e-9))
+        assert r.status == "success"
+        assert np.max(np.abs(r.y - exact)) < 1e-5
+        steps[flag] = r.stats.n_steps
+    assert steps[True] < 0.25 * steps[False], steps
+
+
+def test_compiled_jacobian_skips_the_quadrature_columns():
+    """A problem with ``dq_scale`` (the compiled difference Jacobian): marking the
+    state that nothing reads as quadrature leaves the trajectory bit for bit (its
+    column is zero either way) and saves its right-hand side per Jacobian."""
+    A = np.array([[-1.0, 2.0, 0.0], [-2.0, -1.0, 0.0], [0.5, 0.0, 0.0]])   # y2 = integral
+    t = np.linspace(0.0, 5.0, 21)
+    out = {}
+    for quad in ((), (2,)):
+        pr = OdeProblem(rhs=linear, p=A.ravel(), y0=np.array([1.0, 0.0, 0.0]),
+                        dq_scale=np.full(3, 1e-3), quadrature=quad)
+        r = cvode_native.NativeCvodeBDF().solve(pr, t, TIGHT)
+        assert r.status == "success"
+        out[quad] = (r.y, r.stats.n_jac, r.stats.n_rhs)
+    (y0, jac0, rhs0), (y1, jac1, rhs1) = out[()], out[(2,)]
+    np.testing.assert_array_equal(y0, y1)
+    assert jac0 == jac1 > 0
+    # the statistics count the Jacobian's evaluations: one fewer per Jacobian
+    assert rhs0 - rhs1 == jac0

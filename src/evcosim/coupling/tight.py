@@ -330,7 +330,9 @@ class Assembly:
                           events=m.events if self.n_events else None,
                           event_names=tuple(self.event_names),
                           event_messages=tuple(self.event_messages),
-                          atol=self.atol, state_names=self.state_names, project=project)
+                          atol=self.atol, state_names=self.state_names, project=project,
+                          quadrature=tuple(self.state_names.index(q) for q in self.quadrature),
+                          lightly_damped=any(s.lightly_damped for s in self.subsystems))
         if any(s.dq_scale is not None for s in self.subsystems):
             # members without scales of their own: 1e4 times their absolute tolerances
             prob.dq_scale = np.concatenate([np.asarray(s.dq_scale, float) if s.dq_scale is not None

@@ -55,6 +55,14 @@ class OdeProblem:
         differences with the increments ``sqrt(eps) max(abs(y_j), dq_scale_j)`` instead of
         CVODE's own, whose increments near zero follow the absolute tolerances (for
         a state at rest far below its round-off in the derivatives). None: CVODE's.
+    quadrature : indices of the states that no derivative reads (pure integrals such
+        as the energy books): their Jacobian columns are zero, and the compiled
+        difference Jacobian (with ``dq_scale``) does not evaluate them.
+    lightly_damped : the problem has lightly damped oscillatory modes, whose
+        eigenvalues lie near the imaginary axis, where BDF of order 3 to 5 is not
+        stable (its stability angle is 86, 73 and 52 deg): the compiled CVODE BDF
+        driver then turns on CVODE's stability limit detection, which lowers the
+        order when the step is held by stability instead of accuracy.
     """
 
     rhs: Callable
@@ -70,6 +78,8 @@ class OdeProblem:
     projection: Callable | None = None
     projection_tol: float = 1e-12
     dq_scale: np.ndarray | None = None
+    quadrature: tuple[int, ...] = ()
+    lightly_damped: bool = False
 
     def __post_init__(self):
         self.y0 = np.ascontiguousarray(self.y0, dtype=np.float64)

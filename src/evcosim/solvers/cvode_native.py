@@ -35,7 +35,18 @@ A right-hand side with a non-finite value returns a recoverable error to CVODE
 time reached. The minimum step is ``16 eps max(|t0|, |t_end|)`` (below it a step
 cannot advance time; the suite's own integrators stop at the same bound), so
 such a run ends at once instead of taking ``max_steps`` steps of zero length;
-otherwise the settings are scikit-sundae's, and the trajectories the same.
+otherwise the settings are scikit-sundae's, and the trajectories the same, but
+for two kinds of problem:
+
+* with ``problem.dq_scale`` the Newton matrix's Jacobian is a compiled forward
+  difference (callback ``jac_c``), which skips the quadrature states' zero
+  columns and is evaluated every :data:`JAC_EVAL_STEPS` steps;
+* with ``problem.lightly_damped`` BDF runs with CVODE's stability limit detection
+  (``CVodeSetStabLimDet``). The 3D car's wheels spin against their tyres'
+  longitudinal relaxation: on UDDS at 11 m/s the rear wheels' mode is at 16.8 Hz,
+  damping ratio 0.075, 85.7 deg from the negative real axis, outside the stability
+  wedges of BDF4 and BDF5. Without it BDF stays at order 4 or 5 and is held to
+  steps of about 10 ms by that mode (UDDS: 149 000 steps, 104 000 with it).
 
 Projection
 ----------
@@ -67,6 +78,11 @@ from ._compiled import _origin, check_t_eval, finish
 from .base import OdeProblem, SolveResult, SolverOptions, SolverStats
 
 CV_ADAMS, CV_BDF = 1, 2
+#: Steps between evaluations of the compiled difference Jacobian (CVODE's own: 51).
+#: It costs n right-hand sides; a stale one only slows the Newton iteration, and
+#: CVODE evaluates it anew after a convergence failure. On UDDS on the 3D car, 150
+#: takes 2.6 times fewer Jacobians for 1 % fewer steps (benchmarks/bench_car.py).
+JAC_EVAL_STEPS = 150
 CV_NORMAL = 1
 CV_ROOT_RETURN = 2
 
@@ -144,6 +160,8 @@ _PROTOS = {
     "CVodeSetStopTime": (_int, [_vp, _dbl]),
     "CVodeSetMinStep": (_int, [_vp, _dbl]),
     "CVodeSetMaxHnilWarns": (_int, [_vp, _int]),
+    "CVodeSetJacEvalFrequency": (_int, [_vp, _long]),
+    "CVodeSetStabLimDet": (_int, [_vp, _int]),
     "CVodeRootInit": (_int, [_vp, _int, _vp]),
     "CVode": (_int, [_vp, _dbl, _vp, _c.POINTER(_dbl), _int]),
     "CVodeGetRootInfo": (_int, [_vp, _c.POINTER(_int)]),
@@ -427,7 +445,8 @@ def proj_c(t, yv, corrv, eps_proj, errv, ud):
 
 # CVLsJacFn: int (sunrealtype t, N_Vector y, N_Vector fy, SUNMatrix J, void *user_data,
 # N_Vector tmp1, tmp2, tmp3); the increments' scales follow p (and the projection
-# tolerance) in the user data. Forward differences, column-major dense storage.
+# tolerance) in the user data, -1 for the quadrature states (zero columns). Forward
+# differences, column-major dense storage.
 _JACOBIAN = '''
 
 _MOFF = {moff}  # byte offset of the data pointer in the dense SUNMatrix content
@@ -450,6 +469,10 @@ def jac_c(t, yv, fyv, jm, ud, t1, t2, t3):
     for i in range(n):
         yp[i] = y[i]
     for j in range(n):
+        if scale[j] < 0.0:  # a state no derivative reads: a zero column
+            for i in range(n):
+                J[j * n + i] = 0.0
+            continue
         d = _SRUR * max(abs(y[j]), scale[j])
         yp[j] = y[j] + d if y[j] >= 0.0 else y[j] - d
         d = yp[j] - y[j]  # the increment the double holds
@@ -539,8 +562,13 @@ class CvodeMemory:
                                                            else None, projection, dq is not None)
         n_p = problem.p.size
         tail = [float(problem.projection_tol)] if projection is not None else []
-        if dq is not None:   # the Jacobian's increment scales (n,)
-            tail += list(np.broadcast_to(np.asarray(dq, np.float64), (n,)))
+        if dq is not None:   # the Jacobian's increment scales (n,), -1: not evaluated
+            scale = np.array(np.broadcast_to(np.asarray(dq, np.float64), (n,)))
+            scale[list(problem.quadrature)] = -1.0
+            tail += list(scale)
+        #: right-hand sides per evaluation of the compiled Jacobian (0: CVODE's own,
+        #: which CVODE counts itself)
+        self.jac_columns = int(np.sum(scale >= 0.0)) if dq is not None else 0
         self.ud = np.concatenate([[n, n_p, self.n_events], problem.p, tail]).astype(np.float64)
         self.p = self.ud[3:3 + n_p]
         atol = np.ascontiguousarray(options.atol * problem.atol, dtype=np.float64)
@@ -576,7 +604,10 @@ class CvodeMemory:
                      ("CVodeSetLinearSolver", S.CVodeSetLinearSolver(mem, self.LS, self.A)),
                      ("CVodeSetMaxHnilWarns", S.CVodeSetMaxHnilWarns(mem, -1))]
             if jac_addr is not None:
-                calls.append(("CVodeSetJacFn", S.CVodeSetJacFn(mem, jac_addr)))
+                calls += [("CVodeSetJacFn", S.CVodeSetJacFn(mem, jac_addr)),
+                          ("CVodeSetJacEvalFrequency", S.CVodeSetJacEvalFrequency(mem, JAC_EVAL_STEPS))]
+            if problem.lightly_damped and method == CV_BDF:
+                calls.append(("CVodeSetStabLimDet", S.CVodeSetStabLimDet(mem, 1)))
             if options.first_step:
                 calls.append(("CVodeSetInitStep", S.CVodeSetInitStep(mem, float(options.first_step))))
             if options.max_step:
@@ -676,7 +707,7 @@ class NativeCvodeSolver:
                     break
             y_r = np.ctypeslib.as_array((ctypes.c_double * n).from_address(ydata)).copy()
             t_r = float(tret[0])
-            stats, h_last, t_cur = self._stats(mem)
+            stats, h_last, t_cur = self._stats(mem, cv.jac_columns)
             self.projections = self._projections(mem) if problem.projection is not None else (0, 0)
             root = cv.first_root() if flag == CV_ROOT_RETURN else None
         finally:
@@ -708,7 +739,7 @@ class NativeCvodeSolver:
         self._sun.CVodeGetNumProjFails(mem, ctypes.byref(out[1]))
         return out[0].value, out[1].value
 
-    def _stats(self, mem) -> tuple[SolverStats, float, float]:
+    def _stats(self, mem, jac_columns: int) -> tuple[SolverStats, float, float]:
         S = self._sun
 
         def get(name, ctype=ctypes.c_long):
@@ -718,7 +749,8 @@ class NativeCvodeSolver:
         stats = SolverStats(
             n_steps=get("CVodeGetNumSteps"),
             n_rejected=get("CVodeGetNumErrTestFails") + get("CVodeGetNumNonlinSolvConvFails"),
-            n_rhs=get("CVodeGetNumRhsEvals") + get("CVodeGetNumLinRhsEvals"),
+            n_rhs=(get("CVodeGetNumRhsEvals") + get("CVodeGetNumLinRhsEvals")
+                   + jac_columns * get("CVodeGetNumJacEvals")),
             n_jac=get("CVodeGetNumJacEvals"),
             n_lu=get("CVodeGetNumLinSolvSetups"))
         h_last = get("CVodeGetLastStep", ctypes.c_double)

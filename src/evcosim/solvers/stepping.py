@@ -117,7 +117,8 @@ class CvodeStepper:
         vals = []
         for name in COUNTERS:
             vals.append(out.value if getattr(S, name)(mem, ctypes.byref(out)) == 0 else 0)
-        return [vals[0], vals[1] + vals[2], vals[3] + vals[4], vals[5], vals[6]]
+        return [vals[0], vals[1] + vals[2], vals[3] + vals[4] + self._cv.jac_columns * vals[5], vals[5],
+                vals[6]]
 
     def advance_to_each(self, t_outs, i0: int, i1: int, Y, t_stop: float) -> tuple[int, int]:
         """Integrate through ``t_outs[i0:i1]`` (never past ``t_stop``), the state at
