@@ -81,7 +81,7 @@ CV_ADAMS, CV_BDF = 1, 2
 #: Steps between evaluations of the compiled difference Jacobian (CVODE's own: 51).
 #: It costs n right-hand sides; a stale one only slows the Newton iteration, and
 #: CVODE evaluates it anew after a convergence failure. On UDDS on the 3D car, 150
-#: takes 2.6 times fewer Jacobians for 1 % fewer steps (benchmarks/bench_car.py).
+#: takes 2.6 times fewer Jacobians than 51, and 1.4 % fewer steps.
 JAC_EVAL_STEPS = 150
 CV_NORMAL = 1
 CV_ROOT_RETURN = 2
