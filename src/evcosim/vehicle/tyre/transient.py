@@ -74,11 +74,12 @@ def low_speed_damping(p, vx):
 def effective_slips(p, state, vx, vsx, vsy, fz, gamma):
     """(kappa_eff, alpha_eff [rad]): the slips to evaluate the Magic Formula at, the
     state plus the low-speed damping term."""
-    k = low_speed_damping(p, vx)
-    kx, ka = mf.slip_stiffnesses(p, fz, gamma)
     kappa = state[0]
     t = state[1]
-    if k > 0.0 and kx > 0.0 and ka != 0.0:
-        kappa = kappa - k * vsx / kx
-        t = t - k * vsy / ka
+    k = low_speed_damping(p, vx)
+    if k > 0.0:   # below VXLOW only: the stiffnesses cost two pure-slip evaluations
+        kx, ka = mf.slip_stiffnesses(p, fz, gamma)
+        if kx > 0.0 and ka != 0.0:
+            kappa = kappa - k * vsx / kx
+            t = t - k * vsy / ka
     return kappa, math.atan(t)
