@@ -55,9 +55,8 @@ def launch_jacobian():
     prob.rhs(2.0, y, prob.p, f0)
     J = np.empty((y.size, y.size))
     for j in range(y.size):
-        d = 1.49e-8 * max(abs(y[j]), 1e4 * prob.atol[j])
         yp = y.copy()
-        yp[j] += d
+        yp[j] += 1.49e-8 * max(abs(y[j]), prob.dq_scale[j])   # the compiled Jacobian's increment
         f = np.empty(y.size)
         prob.rhs(2.0, yp, prob.p, f)
         J[:, j] = (f - f0) / (yp[j] - y[j])

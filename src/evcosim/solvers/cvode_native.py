@@ -46,7 +46,8 @@ for two kinds of problem:
   longitudinal relaxation: on UDDS at 11 m/s the rear wheels' mode is at 16.8 Hz,
   damping ratio 0.075, 85.7 deg from the negative real axis, outside the stability
   wedges of BDF4 and BDF5. Without it BDF stays at order 4 or 5 and is held to
-  steps of about 10 ms by that mode (UDDS: 149 000 steps, 104 000 with it).
+  steps of about 10 ms by that mode (UDDS: 148 737 steps; 102 790 with it and the
+  Jacobian every 150 steps).
 
 Projection
 ----------
@@ -79,9 +80,10 @@ from .base import OdeProblem, SolveResult, SolverOptions, SolverStats
 
 CV_ADAMS, CV_BDF = 1, 2
 #: Steps between evaluations of the compiled difference Jacobian (CVODE's own: 51).
-#: It costs n right-hand sides; a stale one only slows the Newton iteration, and
-#: CVODE evaluates it anew after a convergence failure. On UDDS on the 3D car, 150
-#: takes 2.6 times fewer Jacobians than 51, and 1.4 % fewer steps.
+#: It costs a right-hand side per state that is not a quadrature; a stale one only
+#: slows the Newton iteration, and CVODE evaluates it anew after a convergence
+#: failure. On UDDS on the 3D car, 150 takes 2.6 times fewer Jacobians than 51, and
+#: 1.4 % fewer steps.
 JAC_EVAL_STEPS = 150
 CV_NORMAL = 1
 CV_ROOT_RETURN = 2

@@ -155,8 +155,8 @@ def build(car, *, tyre: str | None = None, driveline_inertia: float = 0.0, drive
                     # (rad/s) and slips; at rest CVODE's own increments (about 1e-14 for the
                     # spins) drown in round-off and its Newton iteration fails at every stop
                     dq_scale=1e4 * atol,
-                    # each wheel's spin against its tyre's longitudinal relaxation: a
-                    # 15-17 Hz mode at damping ratios 0.08 to 0.2 (solvers.cvode_native)
+                    # each wheel's spin against its tyre's longitudinal relaxation: an
+                    # 11 to 17 Hz mode at damping ratios 0.04 to 0.2 (solvers.cvode_native)
                     lightly_damped=True,
                     events_fn=K.events, event_names=EVENTS,
                     event_messages=tuple(EVENT_TEXT[e] for e in EVENTS),
