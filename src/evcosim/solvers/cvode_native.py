@@ -564,13 +564,14 @@ class CvodeMemory:
                                                            else None, projection, dq is not None)
         n_p = problem.p.size
         tail = [float(problem.projection_tol)] if projection is not None else []
+        #: right-hand sides per evaluation of the compiled Jacobian (0: CVODE's own,
+        #: which CVODE counts itself)
+        self.jac_columns = 0
         if dq is not None:   # the Jacobian's increment scales (n,), -1: not evaluated
             scale = np.array(np.broadcast_to(np.asarray(dq, np.float64), (n,)))
             scale[list(problem.quadrature)] = -1.0
             tail += list(scale)
-        #: right-hand sides per evaluation of the compiled Jacobian (0: CVODE's own,
-        #: which CVODE counts itself)
-        self.jac_columns = int(np.sum(scale >= 0.0)) if dq is not None else 0
+            self.jac_columns = int(np.sum(scale >= 0.0))
         self.ud = np.concatenate([[n, n_p, self.n_events], problem.p, tail]).astype(np.float64)
         self.p = self.ud[3:3 + n_p]
         atol = np.ascontiguousarray(options.atol * problem.atol, dtype=np.float64)
@@ -625,6 +626,12 @@ class CvodeMemory:
         except BaseException:
             self.close()
             raise
+
+    def n_rhs(self, cvode_rhs: int, n_jac: int) -> int:
+        """Right-hand side evaluations: CVODE's count (``CVodeGetNumRhsEvals`` plus
+        ``CVodeGetNumLinRhsEvals``) and the compiled Jacobian's, which CVODE does
+        not see, for ``n_jac`` Jacobians."""
+        return cvode_rhs + self.jac_columns * n_jac
 
     def drive_args(self) -> tuple:
         """The projection arguments of :func:`_drive` (zeros without projection)."""
@@ -709,7 +716,7 @@ class NativeCvodeSolver:
                     break
             y_r = np.ctypeslib.as_array((ctypes.c_double * n).from_address(ydata)).copy()
             t_r = float(tret[0])
-            stats, h_last, t_cur = self._stats(mem, cv.jac_columns)
+            stats, h_last, t_cur = self._stats(mem, cv)
             self.projections = self._projections(mem) if problem.projection is not None else (0, 0)
             root = cv.first_root() if flag == CV_ROOT_RETURN else None
         finally:
@@ -741,7 +748,7 @@ class NativeCvodeSolver:
         self._sun.CVodeGetNumProjFails(mem, ctypes.byref(out[1]))
         return out[0].value, out[1].value
 
-    def _stats(self, mem, jac_columns: int) -> tuple[SolverStats, float, float]:
+    def _stats(self, mem, cv: CvodeMemory) -> tuple[SolverStats, float, float]:
         S = self._sun
 
         def get(name, ctype=ctypes.c_long):
@@ -751,8 +758,8 @@ class NativeCvodeSolver:
         stats = SolverStats(
             n_steps=get("CVodeGetNumSteps"),
             n_rejected=get("CVodeGetNumErrTestFails") + get("CVodeGetNumNonlinSolvConvFails"),
-            n_rhs=(get("CVodeGetNumRhsEvals") + get("CVodeGetNumLinRhsEvals")
-                   + jac_columns * get("CVodeGetNumJacEvals")),
+            n_rhs=cv.n_rhs(get("CVodeGetNumRhsEvals") + get("CVodeGetNumLinRhsEvals"),
+                           get("CVodeGetNumJacEvals")),
             n_jac=get("CVodeGetNumJacEvals"),
             n_lu=get("CVodeGetNumLinSolvSetups"))
         h_last = get("CVodeGetLastStep", ctypes.c_double)

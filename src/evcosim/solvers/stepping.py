@@ -117,8 +117,7 @@ class CvodeStepper:
         vals = []
         for name in COUNTERS:
             vals.append(out.value if getattr(S, name)(mem, ctypes.byref(out)) == 0 else 0)
-        return [vals[0], vals[1] + vals[2], vals[3] + vals[4] + self._cv.jac_columns * vals[5], vals[5],
-                vals[6]]
+        return [vals[0], vals[1] + vals[2], vals[3] + vals[4], vals[5], vals[6]]
 
     def advance_to_each(self, t_outs, i0: int, i1: int, Y, t_stop: float) -> tuple[int, int]:
         """Integrate through ``t_outs[i0:i1]`` (never past ``t_stop``), the state at
@@ -146,7 +145,8 @@ class CvodeStepper:
     def stats(self) -> SolverStats:
         """Counts over the whole run (restarts included)."""
         c = [a + b for a, b in zip(self._acc, self._counts())]
-        return SolverStats(n_steps=c[0], n_rejected=c[1], n_rhs=c[2], n_jac=c[3], n_lu=c[4])
+        return SolverStats(n_steps=c[0], n_rejected=c[1], n_rhs=self._cv.n_rhs(c[2], c[3]), n_jac=c[3],
+                           n_lu=c[4])
 
     def close(self) -> None:
         if getattr(self, "_cv", None) is not None:
