@@ -87,17 +87,8 @@ def modes(scenario: str, t_end: float, at: list[float]) -> None:
     for tq in at:
         i = int(np.searchsorted(r.t, tq))
         i = min(i, r.t.size - 1)
-        t, y = float(r.t[i]), Y[i].copy()
-        f0 = np.empty(y.size)
-        prob.rhs(t, y, prob.p, f0)
-        J = np.empty((y.size, y.size))
-        for j in range(y.size):   # the increments of the compiled CVODE Jacobian
-            scale = prob.dq_scale[j] if prob.dq_scale is not None else prob.atol[j]
-            yp = y.copy()
-            yp[j] += 1.49e-8 * max(abs(y[j]), scale)
-            f = np.empty(y.size)
-            prob.rhs(t, yp, prob.p, f)
-            J[:, j] = (f - f0) / (yp[j] - y[j])
+        t, y = float(r.t[i]), Y[i]
+        J = prob.jacobian(t, y)   # the compiled CVODE Jacobian's increments
         # the quadratures (energy integrals) have zero columns: the modes are the rest's
         keep = np.array([j for j in range(y.size) if j not in set(prob.quadrature)])
         lam, V = np.linalg.eig(J[np.ix_(keep, keep)])

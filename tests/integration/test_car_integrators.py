@@ -2,6 +2,7 @@
 default integrator (a file of its own: most of its time is compiling each
 integrator's loop over the car, which the test workers share out by file)."""
 
+import numpy as np
 import pytest
 
 from evcosim.simulate import simulate
@@ -43,30 +44,18 @@ def test_every_integrator_runs_the_launch(method, reference_2s):
 def launch_jacobian():
     """The assembled problem of the launch, the state at 2 s and the difference
     Jacobian there (n, n)."""
-    import numpy as np
-
     from evcosim.scenarios.build import build_model
     from evcosim.simulate import run_model
     m = build_model("car-full-throttle", ["scenario.t_end_s=2"])
     r = run_model(m)
     prob = m.assembly.problem()
     y = np.array([r.columns[n][-1] for n in prob.state_names])
-    f0 = np.empty(y.size)
-    prob.rhs(2.0, y, prob.p, f0)
-    J = np.empty((y.size, y.size))
-    for j in range(y.size):
-        yp = y.copy()
-        yp[j] += 1.49e-8 * max(abs(y[j]), prob.dq_scale[j])   # the compiled Jacobian's increment
-        f = np.empty(y.size)
-        prob.rhs(2.0, yp, prob.p, f)
-        J[:, j] = (f - f0) / (yp[j] - y[j])
-    return prob, y, J
+    return prob, y, prob.jacobian(2.0, y)
 
 
 def test_the_quadrature_states_are_read_by_no_derivative(launch_jacobian):
     """The compiled Jacobian skips the quadrature columns (the energy books of the
     car and the powertrain): changing those states by 1 kJ changes no derivative."""
-    import numpy as np
     prob, y, _ = launch_jacobian
     assert len(prob.quadrature) >= 15
     f0 = np.empty(y.size)
@@ -85,7 +74,6 @@ def test_the_car_has_a_lightly_damped_wheel_spin_mode(launch_jacobian):
     more than 73.35 deg from the negative real axis (outside BDF4's stability
     wedge), whose mode is mostly the wheels' spin rates (measured: the rear wheels
     at 16.6 Hz, 87.7 deg, damping ratio 0.040; the front at 11.1 Hz, 85.0 deg)."""
-    import numpy as np
     prob, _, J = launch_jacobian
     assert prob.lightly_damped
     w, V = np.linalg.eig(J)

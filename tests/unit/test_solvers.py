@@ -222,3 +222,13 @@ def test_repeated_output_times(name):
     assert r.status == "success"
     np.testing.assert_array_equal(r.t, te)
     np.testing.assert_allclose(r.y[:, 0], np.exp(-te), rtol=1e-4)
+
+
+def test_problem_jacobian_of_a_linear_system():
+    """OdeProblem.jacobian of dy/dt = A y is A (forward differences are exact for a
+    linear rhs but for round-off), with the quadrature's column skipped."""
+    A = np.array([[-1.0, 2.0, 0.0], [-2.0, -1.0, 0.0], [0.5, 0.0, 0.0]])
+    pr = OdeProblem(rhs=linear_until, p=np.r_[A.ravel(), np.inf], y0=np.array([1.0, 0.0, 0.0]),
+                    dq_scale=np.full(3, 1e-3), quadrature=(2,))
+    J = pr.jacobian(0.0, np.array([0.3, -2.0, 5.0]))
+    np.testing.assert_allclose(J, A, rtol=1e-6, atol=1e-7)

@@ -125,6 +125,26 @@ class OdeProblem:
 
         return g
 
+    def jacobian(self, t: float, y) -> np.ndarray:
+        """d rhs / dy (n, n) at (t, y) by forward differences from Python, with the
+        compiled CVODE Jacobian's increments ``sqrt(eps) max(abs(y_j), dq_scale_j)``
+        (the absolute tolerance scales without ``dq_scale``) and its zero quadrature
+        columns: for analysis (modes, eigenvalues), not for integrating."""
+        y = np.asarray(y, dtype=np.float64)
+        scale = self.dq_scale if self.dq_scale is not None else self.atol
+        f0, f = np.empty(self.n), np.empty(self.n)
+        self.rhs(t, y, self.p, f0)
+        J = np.zeros((self.n, self.n))
+        quad = set(self.quadrature)
+        for j in range(self.n):
+            if j in quad:
+                continue
+            yp = y.copy()
+            yp[j] += np.sqrt(np.finfo(float).eps) * max(abs(y[j]), scale[j])
+            self.rhs(t, yp, self.p, f)
+            J[:, j] = (f - f0) / (yp[j] - y[j])
+        return J
+
 
 def fixed_step_count(span: float, h: float) -> float:
     """Steps of a fixed length ``h`` [s] that cover ``span`` [s], as a float (inf past
