@@ -55,6 +55,13 @@ class Subsystem:
         by module and name, so they must not be closures).
     feedthrough : tuple of str
         Inputs on which the outputs depend directly (algebraic path u -> v).
+    depends : dict
+        Output name -> the feedthrough inputs that output depends on, for outputs
+        that depend on fewer than all of them (the others depend on every
+        feedthrough input). Tight coupling uses it to call ``outputs`` in more than
+        one pass where one subsystem's outputs feed another's that feed back (a gear
+        gives the motor its speed and takes its torque), as FMI's model structure
+        declares output dependencies.
     quadrature : tuple of str
         State names that are pure energy integrals: no derivative and no output
         reads them (their Jacobian columns are zero).
@@ -99,6 +106,7 @@ class Subsystem:
     derivatives: Callable
     outputs_fn: Callable
     feedthrough: tuple[str, ...] = ()
+    depends: dict = field(default_factory=dict)
     quadrature: tuple[str, ...] = ()
     events_fn: Callable | None = None
     outputs_derivatives_fn: Callable | None = None
@@ -125,6 +133,13 @@ class Subsystem:
             for n in names:
                 if n not in pool:
                     raise ModelError(f"subsystem {self.name!r}: {group} name {n!r} is not one of {pool}")
+        for o, names in self.depends.items():
+            if o not in self.outputs:
+                raise ModelError(f"subsystem {self.name!r}: depends names output {o!r}, not one of {self.outputs}")
+            for n in names:
+                if n not in self.feedthrough:
+                    raise ModelError(f"subsystem {self.name!r}: output {o!r} depends on {n!r}, "
+                                     f"which is not a feedthrough input {self.feedthrough}")
         if self.events_fn is not None and len(self.event_names) != len(self.event_messages):
             raise ModelError(f"subsystem {self.name!r}: event_names and event_messages differ in length")
 

@@ -8,12 +8,20 @@ from scipy.integrate import solve_ivp
 
 from evcosim.components import battery, chopper, dc_motor
 from evcosim.components.battery import pack_values, rc_rate, soc_rate
-from evcosim.components.chopper import conduction_loss, solve_bus
+from evcosim.components.bus import solve
+from evcosim.components.chopper import conduction_loss
 from evcosim.components.dc_motor import armature_rate, back_emf, field_rate, torque
 from evcosim.components.transmission import axle_torque
 
 M = dc_motor.SCHEMA.defaults()
 
+
+
+def solve_bus(E0, R0, Ia, If, ca, da, lo_a, hi_a, cf, df, lo_f, hi_f, P_loss):
+    """The bus with one chopper port: (U, I, alpha, beta, disc)."""
+    w = np.array([ca, da, lo_a, hi_a, Ia, cf, df, lo_f, hi_f, If], dtype=float)
+    U, I, disc = solve(E0, R0, w, 2, P_loss)
+    return U, I, w[0], w[5], disc
 
 def test_dc_motor_steady_state_at_constant_voltage_and_load():
     """Ua, Uf constant and a load torque TL on the shaft: the steady state is

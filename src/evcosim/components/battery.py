@@ -33,6 +33,15 @@ electrical model with thermal dependence for characterization and simulation of
 high power lithium battery cells", IEEE IEVC 2012; 88 s x 2 p pack (about 20 kWh,
 325.6 V nominal). SOC is a state; leaving [soc_min, soc_max] is a stop event or an
 error (``on_soc_limit``), never an extrapolation.
+
+As a subsystem (:func:`build`): states ``U0`` [V], ``SOC`` [-] and the energy
+integrals ``E_chem`` (:math:`\int U_{oc} I\,dt`), ``E_batt_ohmic``, ``E_batt_rc``
+[J]; input the pack current ``I`` [A]; outputs the source voltage
+:math:`E_0 = U_{oc} - U_0` and resistance :math:`R_0` that the DC bus
+(:mod:`.bus`) solves against, neither depending on ``I`` (so the bus and the
+battery form no algebraic loop), and ``Uoc``, ``SOC``, the capacitor energy
+``E_cap``, and the chemical power ``P_chem``, terminal voltage ``U_term`` and heat
+``P_heat`` = :math:`R_0 I^2 + U_0^2 / R_1` [W] (which do depend on ``I``).
 """
 
 from __future__ import annotations
@@ -41,9 +50,9 @@ import numpy as np
 from numba import njit
 
 from .._numeric import interp1
-
 from ..errors import ConfigError
 from ..params import Param, Schema
+from ..subsystem import Subsystem
 
 SCHEMA = Schema("battery", [
     Param("R0_cell_ohm", 0.009, "Ohm", "cell ohmic resistance", lo=0.0),
@@ -104,3 +113,83 @@ def rc_rate(I, U0, R1, C):
 def soc_rate(I, Q0_Ah):
     """dSOC/dt [1/s]."""
     return -I / (3600.0 * Q0_Ah)
+
+
+# -- the subsystem -----------------------------------------------------------------------
+STATES = ("U0", "SOC", "E_chem", "E_batt_ohmic", "E_batt_rc")
+INPUTS = ("I",)
+OUTPUTS = ("E0", "R0", "Uoc", "SOC", "E_cap", "P_chem", "U_term", "P_heat")
+UNITS = dict(U0="V", SOC="-", E_chem="J", E_batt_ohmic="J", E_batt_rc="J", I="A", E0="V", R0="Ohm", Uoc="V",
+             E_cap="J", P_chem="W", U_term="V", P_heat="W")
+ENERGY = (
+    ("chemical energy drawn from the cells", "state", "E_chem", -1),
+    ("battery ohmic loss R0 I^2", "state", "E_batt_ohmic", 1),
+    ("battery RC-branch loss U0^2/R1", "state", "E_batt_rc", 1),
+    ("battery capacitor energy change", "delta", "E_cap", 1),
+)
+(P_R0, P_R1, P_C, P_Q0, P_SOC_MIN, P_SOC_MAX, P_N) = range(7)
+N_HEAD = 7
+SOC_MARGIN = 1e-9
+
+
+@njit(cache=True, inline="always")
+def _uoc(x, p):
+    n = int(p[P_N])
+    return open_circuit_voltage(x[1], p[N_HEAD:N_HEAD + n], p[N_HEAD + n:N_HEAD + 2 * n])
+
+
+@njit(cache=True)
+def derivatives(t, x, u, p, dx):
+    I, U0 = u[0], x[0]
+    dx[0] = rc_rate(I, U0, p[P_R1], p[P_C])
+    dx[1] = soc_rate(I, p[P_Q0])
+    dx[2] = _uoc(x, p) * I
+    dx[3] = p[P_R0] * I * I
+    dx[4] = U0 * U0 / p[P_R1]
+
+
+@njit(cache=True)
+def outputs(t, x, u, p, v):
+    uoc = _uoc(x, p)
+    v[0] = uoc - x[0]
+    v[1] = p[P_R0]
+    v[2] = uoc
+    v[3] = x[1]
+    v[4] = 0.5 * p[P_C] * x[0] * x[0]
+    v[5] = uoc * u[0]
+    v[6] = uoc - x[0] - p[P_R0] * u[0]
+    v[7] = p[P_R0] * u[0] * u[0] + x[0] * x[0] / p[P_R1]
+
+
+@njit(cache=True)
+def outputs_derivatives(t, x, u, p, v, dx):
+    outputs(t, x, u, p, v)
+    derivatives(t, x, u, p, dx)
+
+
+@njit(cache=True)
+def events(t, x, u, p, g):
+    # the margin keeps a run that starts exactly at a limit (SOC 1.0) from
+    # starting on a root; it stops at most 1e-9 beyond the limit
+    g[0] = x[1] - p[P_SOC_MIN] + SOC_MARGIN
+    g[1] = p[P_SOC_MAX] - x[1] + SOC_MARGIN
+
+
+def build(b: dict, *, name: str = "battery") -> Subsystem:
+    """The pack as a subsystem from the resolved ``[battery]`` section ``b``."""
+    bp = pack_values(b)
+    head = np.zeros(N_HEAD)
+    head[[P_R0, P_R1, P_C, P_Q0, P_SOC_MIN, P_SOC_MAX, P_N]] = (bp["R0"], bp["R1"], bp["C"], bp["Q0_Ah"],
+                                                              b["soc_min"], b["soc_max"], bp["ocv_soc"].size)
+    stop = "stop" if b["on_soc_limit"] == "stop" else "error"
+    return Subsystem(
+        name=name, states=STATES, inputs=INPUTS, outputs=OUTPUTS, units=UNITS,
+        params=np.concatenate([head, bp["ocv_soc"], bp["ocv_V"]]),
+        x0=np.array([b["U0_0_V"], b["soc0"], 0.0, 0.0, 0.0]),
+        derivatives=derivatives, outputs_fn=outputs, outputs_derivatives_fn=outputs_derivatives,
+        feedthrough=INPUTS, depends={o: () for o in OUTPUTS[:5]},
+        quadrature=STATES[2:], events_fn=events, event_names=("soc_min", "soc_max"),
+        event_messages=(f"SOC reached soc_min = {b['soc_min']}", f"SOC reached soc_max = {b['soc_max']}"),
+        # absolute tolerance scales: 10 mV, 1e-8 SOC, 1 J
+        atol=np.array([1e-2, 1e-8, 1.0, 1.0, 1.0]),
+        meta=dict(energy=ENERGY, event_actions=dict(soc_min=stop, soc_max=stop), pack=bp))

@@ -13,37 +13,32 @@ r"""DC/DC chopper converter between the battery and the motor's two circuits.
     \end{align*}
 
 Each channel :math:`k` (armature, field) is commanded as an affine function of the
-bus voltage, :math:`V_k = c_k + d_k U`: a pure duty command is
-:math:`(c, d) = (0, \alpha)`, a voltage command (from a current controller) is
-:math:`(c, d) = (V^*, 0)`, the source's field law (:math:`R_f I_f`, :math:`\delta`)
-mixes both. Substituting :math:`I = D + W / U` with :math:`D = \sum_k d_k I_k` and
-:math:`W = \sum_k c_k I_k + P_{loss}` into the battery law gives the quadratic of the
-reference study, generalised:
-
-.. math::
-
-    U^2 - E U + R_0 W = 0, \qquad E = U_{oc} - U_0 - R_0 D, \qquad
-    U = \frac{E + \sqrt{E^2 - 4 R_0 W}}{2}
-
-(the larger root is the physical operating point). If a channel's duty
-:math:`c/U + d` leaves its range [lo, hi] it saturates there and the balance is
-solved again with that channel as a pure duty command (at most once per channel).
-A negative discriminant means the pack cannot deliver the power asked for; the
-solve then reports ``disc < 0`` and the powertrain stops the run with that time and
-power.
+bus voltage, :math:`V_k = c_k + d_k U`, its duty :math:`c_k / U + d_k` limited to
+[lo, hi]: a pure duty command is :math:`(c, d) = (0, \alpha)`, a voltage command (from
+a current controller) is :math:`(c, d) = (V^*, 0)`, the source's field law
+(:math:`R_f I_f`, :math:`\delta`) mixes both. The power balance with the battery, the
+reference study's quadratic generalised to any number of converters, is solved by
+the DC bus node (:mod:`.bus`).
 
 Converter loss (the reference study's loss function was not published): conduction
 losses :math:`P_{loss} = V_{sw} |I_a| + R_{sw} I_a^2`, both configurable, zero for an
 ideal converter.
+
+As a subsystem (:func:`build`) the chopper is a port of the DC bus
+(:mod:`.bus`, which solves the balance above over every port at once): inputs the
+controllers' two channel commands and the motor currents ``Ia``, ``If`` [A];
+outputs per channel (``1`` armature, ``2`` field) the command ``c`` [V], ``d``,
+the duty range ``lo``, ``hi`` and the current ``I`` [A], and its loss ``P_loss``
+[W], whose integral ``E_conv`` [J] is its state.
 """
 
 from __future__ import annotations
 
-import math
-
+import numpy as np
 from numba import njit
 
 from ..params import Param, Schema
+from ..subsystem import Subsystem
 
 SCHEMA = Schema("converter", [
     Param("Vsw_V", 1.0, "V", "switch conduction voltage drop (loss Vsw |Ia|)", lo=0.0),
@@ -57,48 +52,40 @@ def conduction_loss(Ia, Vsw, Rsw):
     return Vsw * abs(Ia) + Rsw * Ia * Ia
 
 
-@njit(cache=True)
-def _solve_once(E0, R0, Ia, If, ca, da, cf, df, P_loss):
-    D = da * Ia + df * If
-    W = ca * Ia + cf * If + P_loss
-    E = E0 - R0 * D
-    disc = E * E - 4.0 * R0 * W
-    U = 0.5 * (E + math.sqrt(max(disc, 0.0)))
-    return U, disc
+# -- the subsystem -----------------------------------------------------------------------
+STATES = ("E_conv",)
+INPUTS = ("c_a", "d_a", "lo_a", "hi_a", "c_f", "d_f", "lo_f", "hi_f", "Ia", "If")
+OUTPUTS = ("c1", "d1", "lo1", "hi1", "I1", "c2", "d2", "lo2", "hi2", "I2", "P_loss")
+UNITS = dict(E_conv="J", c_a="V", d_a="-", lo_a="-", hi_a="-", c_f="V", d_f="-", lo_f="-", hi_f="-",
+             Ia="A", If="A", c1="V", d1="-", lo1="-", hi1="-", I1="A", c2="V", d2="-", lo2="-", hi2="-",
+             I2="A", P_loss="W")
+ENERGY = (("converter loss", "state", "E_conv", 1),)
 
 
 @njit(cache=True)
-def solve_bus(E0, R0, Ia, If, ca, da, lo_a, hi_a, cf, df, lo_f, hi_f, P_loss):
-    """Operating point of battery + chopper.
+def derivatives(t, x, u, p, dx):
+    dx[0] = conduction_loss(u[8], p[0], p[1])
 
-    Parameters: E0 = Uoc - U0 [V]; R0 [Ohm]; currents Ia, If [A]; channel
-    commands (c [V], d [-]) and duty ranges; P_loss [W].
 
-    Returns (U [V], I [A], alpha, beta, disc [V^2]); ``disc < 0`` flags that the
-    pack cannot deliver the requested power (U is then the value at disc = 0).
-    """
-    U, disc = _solve_once(E0, R0, Ia, If, ca, da, cf, df, P_loss)
-    for _ in range(2):
-        if U <= 0.0:
-            break
-        alpha = ca / U + da
-        beta = cf / U + df
-        changed = False
-        if alpha < lo_a or alpha > hi_a:
-            ca, da = 0.0, min(max(alpha, lo_a), hi_a)
-            changed = True
-        if beta < lo_f or beta > hi_f:
-            cf, df = 0.0, min(max(beta, lo_f), hi_f)
-            changed = True
-        if not changed:
-            break
-        U, disc = _solve_once(E0, R0, Ia, If, ca, da, cf, df, P_loss)
-    if U > 0.0:
-        alpha = min(max(ca / U + da, lo_a), hi_a)
-        beta = min(max(cf / U + df, lo_f), hi_f)
-        I = alpha * Ia + beta * If + P_loss / U
-    else:
-        alpha = 0.0
-        beta = 0.0
-        I = 0.0
-    return U, I, alpha, beta, disc
+@njit(cache=True)
+def outputs(t, x, u, p, v):
+    for i in range(4):
+        v[i] = u[i]
+        v[5 + i] = u[4 + i]
+    v[4] = u[8]
+    v[9] = u[9]
+    v[10] = conduction_loss(u[8], p[0], p[1])
+
+
+@njit(cache=True)
+def outputs_derivatives(t, x, u, p, v, dx):
+    outputs(t, x, u, p, v)
+    derivatives(t, x, u, p, dx)
+
+
+def build(c: dict, *, name: str = "chopper") -> Subsystem:
+    """The chopper from the resolved ``[converter]`` section."""
+    return Subsystem(name=name, states=STATES, inputs=INPUTS, outputs=OUTPUTS, units=UNITS,
+                     params=np.array([c["Vsw_V"], c["Rsw_ohm"]]), x0=np.zeros(1), derivatives=derivatives,
+                     outputs_fn=outputs, outputs_derivatives_fn=outputs_derivatives, feedthrough=INPUTS,
+                     quadrature=STATES, atol=np.ones(1), meta=dict(energy=ENERGY))

@@ -50,13 +50,23 @@ Pedal laws (armature duty alpha)
   braking), :math:`w` fading regeneration out smoothly between the cut-off speed
   :math:`v_{cut}` and :math:`2 v_{cut}` (below :math:`v_{cut}` friction only); front
   friction supplies what regeneration does not.
+
+As a subsystem (:func:`build`, no states): inputs the pedals ``gas``, ``brake``
+[-], the axle and motor speeds ``omega_axle``, ``wm`` [rad/s], the motor's
+back-emf ``Ui`` [V] and field current ``If`` [A] and the axle torque ``T_axle``
+[N m]; outputs the two chopper channel commands (``c_a``, ``d_a``, ``lo_a``,
+``hi_a`` for the armature, ``c_f`` ... for the field) and the friction brake
+torques ``T_brake_front``, ``T_brake_rear`` [N m]. It holds the machine and gear
+constants its laws use (a controller is tuned to its plant).
 """
 
 from __future__ import annotations
 
+import numpy as np
 from numba import njit
 
 from ..params import Param, Schema
+from ..subsystem import Subsystem
 
 SCHEMA = Schema("controller", [
     Param("pedal_law", "regen", "-", "armature duty law", kind="str", choices=("regen", "source")),
@@ -121,3 +131,54 @@ def armature_command(law, gas, brake, Ui, Ra, Ia_ref):
     if brake > 0.0:
         return Ui + Ra * Ia_ref, 0.0, 0.0, 1.0
     return (1.0 - gas) * Ui, gas, 0.0, 1.0
+
+
+# -- the subsystem -----------------------------------------------------------------------
+INPUTS = ("gas", "brake", "omega_axle", "wm", "Ui", "If", "T_axle")
+OUTPUTS = ("c_a", "d_a", "lo_a", "hi_a", "c_f", "d_f", "lo_f", "hi_f", "T_brake_front", "T_brake_rear")
+UNITS = dict(gas="-", brake="-", omega_axle="rad/s", wm="rad/s", Ui="V", If="A", T_axle="N m", c_a="V",
+             d_a="-", lo_a="-", hi_a="-", c_f="V", d_f="-", lo_f="-", hi_f="-", T_brake_front="N m",
+             T_brake_rear="N m")
+(P_PEDAL, P_FWC, P_IA_REGEN, P_V_CUT, P_TAU_F, P_N_BASE, P_TB_MAX, P_FRONT, P_R_WHEEL, P_RA, P_LM, P_RF,
+ P_LF, P_IF0, P_IG, P_ETA) = range(16)
+
+
+@njit(cache=True)
+def derivatives(t, x, u, p, dx):
+    pass
+
+
+@njit(cache=True)
+def outputs(t, x, u, p, v):
+    gas, brake, w_axle, wm, Ui, If, T_axle = u[0], u[1], u[2], u[3], u[4], u[5], u[6]
+    v_car = abs(w_axle) * p[P_R_WHEEL]
+    fade = smoothstep((v_car - p[P_V_CUT]) / max(p[P_V_CUT], 1e-9))
+    T_req = brake * p[P_TB_MAX]
+    Ia_ref = regen_current(T_req * p[P_FRONT], p[P_LM], If, p[P_IG], p[P_ETA], Ui, p[P_RA], p[P_IA_REGEN], fade)
+    law = int(p[P_PEDAL])
+    v[0], v[1], v[2], v[3] = armature_command(law, gas, brake, Ui, p[P_RA], Ia_ref)
+    v[4], v[5], v[6], v[7] = field_command(int(p[P_FWC]), If, wm, p[P_RF], p[P_LF], p[P_IF0], p[P_N_BASE],
+                                           p[P_TAU_F])
+    # friction brakes, in series with regeneration (source law: none)
+    Tbf = 0.0
+    Tbr = 0.0
+    if law == 0:
+        Tbr = T_req * (1.0 - p[P_FRONT])
+        Tbf = max(T_req * p[P_FRONT] - max(-T_axle, 0.0), 0.0)
+    v[8] = Tbf
+    v[9] = Tbr
+
+
+def build(ct: dict, m: dict, tr: dict, *, wheel_radius: float, name: str = "controller") -> Subsystem:
+    """The DC machine's controllers from the resolved ``[controller]``, ``[motor]``
+    and ``[transmission]`` sections; ``wheel_radius`` [m] turns the regeneration
+    cut-off speed into an axle speed."""
+    p = np.zeros(16)
+    p[[P_PEDAL, P_FWC]] = PEDAL_LAWS[ct["pedal_law"]], FWC_LAWS[ct["fwc_law"]]
+    p[[P_IA_REGEN, P_V_CUT, P_TAU_F, P_N_BASE]] = (ct["Ia_regen_max_A"], ct["regen_cutoff_kmh"] / 3.6,
+                                                   ct["tau_field_s"], ct["fw_base_speed_rpm"])
+    p[[P_TB_MAX, P_FRONT, P_R_WHEEL]] = ct["brake_torque_max_Nm"], ct["brake_front_share"], wheel_radius
+    p[[P_RA, P_LM, P_RF, P_LF, P_IF0]] = m["Ra_ohm"], m["Lm_H"], m["Rf_ohm"], m["Lf_H"], m["If0_A"]
+    p[[P_IG, P_ETA]] = tr["ratio"], tr["efficiency"]
+    return Subsystem(name=name, states=(), inputs=INPUTS, outputs=OUTPUTS, units=UNITS, params=p,
+                     x0=np.zeros(0), derivatives=derivatives, outputs_fn=outputs, feedthrough=INPUTS)

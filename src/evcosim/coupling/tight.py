@@ -62,16 +62,21 @@ class Assembly:
     into y, p and the stacked output vector.
     """
 
-    def __init__(self, subsystems: list[Subsystem], connections: list[Connection | tuple[str, str]]):
+    def __init__(self, subsystems: list[Subsystem], connections: list[Connection | tuple[str, str]], *,
+                 name: str = "", inputs: tuple[str, ...] = ()):
         names = [s.name for s in subsystems]
         if len(set(names)) != len(names):
             raise ModelError(f"subsystem names must be unique, got {names}")
+        if name and name in names:
+            raise ModelError(f"assembly {name!r}: a member has the assembly's own name")
+        self.name = name
+        self.inputs = tuple(inputs)   # the assembly's own inputs ("name.input" as a source)
         self.subsystems = list(subsystems)
         self.by_name = {s.name: s for s in subsystems}
         self.connections = [c if isinstance(c, Connection) else Connection(*c) for c in connections]
         self._wire()
         self._layout()
-        self._order = self._output_order()
+        self._calls = self._schedule()
         self._module: ModuleType | None = None
 
     # --- wiring --------------------------------------------------------------
@@ -80,19 +85,30 @@ class Assembly:
         for c in self.connections:
             sa, so = _split(c.source)
             ta, ti = _split(c.target)
-            if sa not in self.by_name or ta not in self.by_name:
-                bad = sa if sa not in self.by_name else ta
-                raise ModelError(f"connection {c.source} -> {c.target}: no subsystem {bad!r}")
-            src, tgt = self.by_name[sa], self.by_name[ta]
-            if so not in src.outputs:
-                raise ModelError(f"connection {c.source} -> {c.target}: {sa!r} has no output {so!r}; "
-                                 f"outputs are {src.outputs}")
+            if sa == self.name and self.inputs:
+                if so not in self.inputs:
+                    raise ModelError(f"connection {c.source} -> {c.target}: {sa!r} has no input {so!r}; "
+                                     f"inputs are {self.inputs}")
+                pos = self.inputs.index(so)
+            elif sa not in self.by_name:
+                raise ModelError(f"connection {c.source} -> {c.target}: no subsystem {sa!r}")
+            else:
+                pos = None
+            if ta not in self.by_name:
+                raise ModelError(f"connection {c.source} -> {c.target}: no subsystem {ta!r}")
+            tgt = self.by_name[ta]
+            if pos is None:
+                src = self.by_name[sa]
+                if so not in src.outputs:
+                    raise ModelError(f"connection {c.source} -> {c.target}: {sa!r} has no output {so!r}; "
+                                     f"outputs are {src.outputs}")
+                pos = src.outputs.index(so)
             if ti not in tgt.inputs:
                 raise ModelError(f"connection {c.source} -> {c.target}: {ta!r} has no input {ti!r}; "
                                  f"inputs are {tgt.inputs}")
             if (ta, ti) in self.source_of:
                 raise ModelError(f"input {c.target} is connected twice")
-            self.source_of[(ta, ti)] = (sa, src.outputs.index(so))
+            self.source_of[(ta, ti)] = (sa, pos)
         for s in self.subsystems:
             for i in s.inputs:
                 if (s.name, i) not in self.source_of:
@@ -140,7 +156,8 @@ class Assembly:
 
     def _output_order(self) -> list[str]:
         """Subsystems ordered so that feedthrough inputs are computed first."""
-        deps = {s.name: {self.source_of[(s.name, i)][0] for i in s.feedthrough} for s in self.subsystems}
+        deps = {s.name: {self.source_of[(s.name, i)][0] for i in s.feedthrough} - {self.name}
+                for s in self.subsystems}
         order, done, visiting = [], set(), []
 
         def visit(n):
@@ -160,9 +177,44 @@ class Assembly:
             visit(s.name)
         return order
 
+    def _schedule(self) -> list[tuple[str, tuple[str, ...] | None]]:
+        """The calls of the members' ``outputs``, in order: (member, the outputs that
+        are final after the call, or None for all of them).
+
+        One call per member in feedthrough order where the members' feedthrough
+        graph has no cycle; otherwise the order is found output by output
+        (``Subsystem.depends``), and a member whose outputs feed a member that feeds
+        it back is called once per pass, each call making final the outputs whose
+        inputs are known by then. A cycle through the outputs themselves is an
+        algebraic loop and is refused."""
+        try:
+            return [(n, None) for n in self._output_order()]
+        except ModelError as exc:
+            loop = exc
+        final: set[tuple[str, str]] = set()
+        pending = {s.name: list(s.outputs) for s in self.subsystems}
+        calls = []
+        while any(pending.values()):
+            progress = False
+            for s in self.subsystems:
+                ready = tuple(o for o in pending[s.name]
+                              if all(self._known(s.name, i, final) for i in s.depends.get(o, s.feedthrough)))
+                if ready:
+                    calls.append((s.name, ready))
+                    final |= {(s.name, o) for o in ready}
+                    pending[s.name] = [o for o in pending[s.name] if o not in ready]
+                    progress = True
+            if not progress:
+                raise loop
+        return calls
+
+    def _known(self, sub: str, inp: str, final: set) -> bool:
+        """Whether input ``inp`` of ``sub`` is final given the final outputs ``final``."""
+        src, pos = self.source_of[(sub, inp)]
+        return src == self.name or (src, self.by_name[src].outputs[pos]) in final
+
     # --- code generation -----------------------------------------------------
-    def source(self) -> str:
-        """Python source of the generated module (rhs, outputs, events)."""
+    def _imports(self) -> list[str]:
         L = ["# generated by evcosim.coupling.tight; do not edit", "import numpy as np",
              "from numba import njit"]
         for k, s in enumerate(self.subsystems):
@@ -173,70 +225,87 @@ class Assembly:
             if s.outputs_derivatives_fn is not None:
                 fn = s.outputs_derivatives_fn
                 L.append(f"from {_module_of(fn)} import {_name_of(fn)} as _b{k}")
+        return L
+
+    def _gather(self, s: Subsystem, only=None) -> list[str]:
+        """Source copying ``s``'s inputs (those in ``only``; all if None) from the
+        outputs, or the assembly's own inputs ``u``, they are connected to."""
+        idx = {m.name: k for k, m in enumerate(self.subsystems)}
+        out = []
+        k = idx[s.name]
+        for j, i in enumerate(s.inputs):
+            if only is not None and i not in only:
+                continue
+            src, pos = self.source_of[(s.name, i)]
+            out.append(f"    u{k}[{j}] = u[{pos}]" if src == self.name else f"    u{k}[{j}] = v{idx[src]}[{pos}]")
+        return out
+
+    def _body(self, with_derivs: bool, out_name: str | None) -> list[str]:
+        """Source of one evaluation over the states ``y`` (rates into ``dy``): every
+        member's outputs in the order of :meth:`_schedule`, their derivatives last;
+        a member whose last call has every input known and that offers a combined
+        function computes both at once."""
         idx = {s.name: k for k, s in enumerate(self.subsystems)}
-
-        def gather(s, only=None):
-            out = []
+        B = []
+        for s in self.subsystems:
             k = idx[s.name]
-            for j, i in enumerate(s.inputs):
-                if only is not None and i not in only:
-                    continue
-                src, pos = self.source_of[(s.name, i)]
-                out.append(f"    u{k}[{j}] = v{idx[src]}[{pos}]")
-            return out
-
-        def body(with_derivs: bool, out_name: str | None):
-            B = []
+            ua, ub = self.u_scratch[s.name]
+            va, vb = self.v_scratch[s.name]
+            B.append(f"    u{k} = p[{ua}:{ub}]")
+            B.append(f"    v{k} = p[{va}:{vb}]")
+            B.append("    q{} = p[{}:{}]".format(k, *self._bounds(k)))
+        final, combined = set(), set()
+        last = {name: i for i, (name, _) in enumerate(self._calls)}
+        for c, (name, outs) in enumerate(self._calls):
+            s = self.by_name[name]
+            k = idx[name]
+            a, b = self.x_slices[name]
+            known = {i for i in s.inputs if self._known(name, i, final)}
+            if with_derivs and last[name] == c and len(known) == s.n_u and s.outputs_derivatives_fn is not None:
+                B += self._gather(s)
+                B.append(f"    _b{k}(t, y[{a}:{b}], u{k}, q{k}, v{k}, dy[{a}:{b}])")
+                combined.add(name)
+            else:
+                B += self._gather(s, only=set(s.feedthrough) if outs is None else set(s.feedthrough) & known)
+                B.append(f"    _o{k}(t, y[{a}:{b}], u{k}, q{k}, v{k})")
+            final |= {(name, o) for o in (s.outputs if outs is None else outs)}
+        if out_name:
             for s in self.subsystems:
                 k = idx[s.name]
-                ua, ub = self.u_scratch[s.name]
-                va, vb = self.v_scratch[s.name]
-                B.append(f"    u{k} = p[{ua}:{ub}]")
-                B.append(f"    v{k} = p[{va}:{vb}]")
-                B.append("    q{} = p[{}:{}]".format(k, *self._bounds(k)))
-            done, combined = set(), set()
-            for name in self._order:
-                s = self.by_name[name]
-                k = idx[name]
-                a, b = self.x_slices[name]
-                ready = all(self.source_of[(name, i)][0] in done for i in s.inputs)
-                if with_derivs and ready and s.outputs_derivatives_fn is not None:
-                    B += gather(s)
-                    B.append(f"    _b{k}(t, y[{a}:{b}], u{k}, q{k}, v{k}, dy[{a}:{b}])")
-                    combined.add(name)
-                else:
-                    B += gather(s, only=set(s.feedthrough))
-                    B.append(f"    _o{k}(t, y[{a}:{b}], u{k}, q{k}, v{k})")
-                done.add(name)
-            if out_name:
-                for s in self.subsystems:
-                    k = idx[s.name]
-                    a, b = self.v_slices[s.name]
-                    if s.n_v:
-                        B.append(f"    {out_name}[{a}:{b}] = v{k}[:{s.n_v}]")
-            if with_derivs:
-                for s in self.subsystems:
-                    if s.name not in combined:
-                        B += gather(s)
-                for s in self.subsystems:
-                    if s.name in combined:
-                        continue
-                    k = idx[s.name]
-                    a, b = self.x_slices[s.name]
-                    B.append(f"    _d{k}(t, y[{a}:{b}], u{k}, q{k}, dy[{a}:{b}])")
-            return B
+                a, b = self.v_slices[s.name]
+                if s.n_v:
+                    B.append(f"    {out_name}[{a}:{b}] = v{k}[:{s.n_v}]")
+        if with_derivs:
+            for s in self.subsystems:
+                if s.name not in combined:
+                    B += self._gather(s)
+            for s in self.subsystems:
+                if s.name in combined:
+                    continue
+                k = idx[s.name]
+                a, b = self.x_slices[s.name]
+                B.append(f"    _d{k}(t, y[{a}:{b}], u{k}, q{k}, dy[{a}:{b}])")
+        return B
 
-        L += ["", "@njit(cache=True)", "def rhs(t, y, p, dy):"] + body(True, None)
-        L += ["", "@njit(cache=True)", "def outputs(t, y, p, out):"] + body(False, "out")
-        L += ["", "@njit(cache=True)", "def events(t, y, p, g):"] + body(False, None)
+    def _events_body(self) -> list[str]:
+        idx = {s.name: k for k, s in enumerate(self.subsystems)}
+        B = self._body(False, None)
         for s in self.subsystems:
             if s.name in self.e_slices:
                 k = idx[s.name]
                 a, b = self.x_slices[s.name]
                 ea, eb = self.e_slices[s.name]
-                B = gather(s)
-                L += B + [f"    _e{k}(t, y[{a}:{b}], u{k}, q{k}, g[{ea}:{eb}])"]
-        L += ["    return", "",
+                B += self._gather(s) + [f"    _e{k}(t, y[{a}:{b}], u{k}, q{k}, g[{ea}:{eb}])"]
+        return B + ["    return"]
+
+    def source(self) -> str:
+        """Python source of the generated module (rhs, outputs, events)."""
+        L = self._imports()
+        body = self._body
+        L += ["", "@njit(cache=True)", "def rhs(t, y, p, dy):"] + body(True, None)
+        L += ["", "@njit(cache=True)", "def outputs(t, y, p, out):"] + body(False, "out")
+        L += ["", "@njit(cache=True)", "def events(t, y, p, g):"] + self._events_body()
+        L += ["",
               "@njit(cache=True)",
               "def series(ts, ys, p, out, dout):",
               "    # rhs leaves every subsystem's outputs in the scratch area: one pass",
@@ -247,9 +316,101 @@ class Assembly:
                 a, b = self.v_slices[s_.name]
                 va, _ = self.v_scratch[s_.name]
                 L.append(f"        out[i, {a}:{b}] = p[{va}:{va + s_.n_v}]")
-        L += self._projection_source(idx)
+        L += self._projection_source({m.name: k for k, m in enumerate(self.subsystems)})
         L.append("")
         return "\n".join(L)
+
+    def subsystem_source(self, exposed: list[tuple[str, int]]) -> str:
+        """Python source of the assembly as one subsystem: ``derivatives``,
+        ``outputs``, ``outputs_derivatives`` and ``events`` of the
+        :class:`~evcosim.subsystem.Subsystem` signature over the members' stacked
+        states, the assembly's inputs ``u`` and its packed parameters; ``exposed``
+        lists the (member, output index) of each of its outputs."""
+        idx = {s.name: k for k, s in enumerate(self.subsystems)}
+        expose = [f"    v[{i}] = v{idx[m]}[{pos}]" for i, (m, pos) in enumerate(exposed)]
+        L = self._imports()
+        L += ["", "@njit(cache=True)", "def derivatives(t, y, u, p, dy):"] + self._body(True, None)
+        L += ["", "@njit(cache=True)", "def outputs(t, y, u, p, v):"] + self._body(False, None) + expose
+        L += ["", "@njit(cache=True)", "def outputs_derivatives(t, y, u, p, v, dy):"] + \
+            self._body(True, None) + expose
+        L += ["", "@njit(cache=True)", "def events(t, y, u, p, g):"] + self._events_body()
+        return "\n".join(L + [""])
+
+    def as_subsystem(self, outputs: dict[str, str], *, units: dict | None = None, meta: dict | None = None,
+                     event_messages: dict | None = None) -> Subsystem:
+        """The assembly as one :class:`~evcosim.subsystem.Subsystem` named
+        :attr:`name` with the inputs :attr:`inputs`: a component layout that other
+        assemblies, the weak master and the FMU export treat like any subsystem.
+
+        ``outputs`` maps each output's name to the member output ("member.output")
+        it is. A member's state keeps its name unless another member has a state of
+        that name; it is then "member.state". Feedthrough and ``depends`` follow from
+        the members'; quadratures, tolerances, events (named like the states) and
+        the energy audit's terms (``meta["energy"]``, their signals renamed) are the
+        members', in member order. ``event_messages`` may replace members' messages
+        by event name."""
+        if not self.name:
+            raise ModelError("an assembly used as a subsystem needs a name")
+        if self.projecting:
+            raise ModelError(f"assembly {self.name!r}: members with a block projection cannot be composed")
+        exposed, dep = [], {}
+        for o, sig in outputs.items():
+            m, so = _split(sig)
+            if m not in self.by_name or so not in self.by_name[m].outputs:
+                raise ModelError(f"assembly {self.name!r}: output {o!r} is {sig!r}, which no member has")
+            exposed.append((m, self.by_name[m].outputs.index(so)))
+            dep[o] = self._inputs_reached(m, so)
+
+        def renamed(kind):
+            names = [n for s in self.subsystems for n in getattr(s, kind)]
+            return {(s.name, n): n if names.count(n) == 1 else f"{s.name}.{n}"
+                    for s in self.subsystems for n in getattr(s, kind)}
+
+        st, ev = renamed("states"), renamed("event_names")
+        mod = load_generated(self.subsystem_source(exposed))
+        feed = tuple(i for i in self.inputs if any(i in d for d in dep.values()))
+        energy, actions = [], {}
+        for s in self.subsystems:
+            for label, kind, sig, sign in s.meta.get("energy", ()):
+                energy.append((label, kind, st[(s.name, sig)] if kind == "state" else outputs_of(outputs, s.name, sig),
+                               sign))
+            for e, act in s.meta.get("event_actions", {}).items():
+                actions[ev[(s.name, e)]] = act
+        messages = event_messages or {}
+        u = dict(units or {})
+        for s in self.subsystems:
+            for n in s.states:
+                u.setdefault(st[(s.name, n)], s.units.get(n, ""))
+        for o, (m, pos) in zip(outputs, exposed):
+            u.setdefault(o, self.by_name[m].units.get(self.by_name[m].outputs[pos], ""))
+        return Subsystem(
+            name=self.name, states=tuple(st.values()), inputs=self.inputs, outputs=tuple(outputs), units=u,
+            params=self.params, x0=self.x0, derivatives=mod.derivatives, outputs_fn=mod.outputs,
+            outputs_derivatives_fn=mod.outputs_derivatives, feedthrough=feed,
+            depends={o: tuple(i for i in self.inputs if i in d) for o, d in dep.items() if set(d) != set(feed)},
+            quadrature=tuple(st[(s.name, q)] for s in self.subsystems for q in s.quadrature),
+            events_fn=mod.events if self.n_events else None, event_names=tuple(ev.values()),
+            event_messages=tuple(messages.get(ev[(s.name, e)], msg) for s in self.subsystems
+                                 for e, msg in zip(s.event_names, s.event_messages)),
+            atol=self.atol, lightly_damped=any(s.lightly_damped for s in self.subsystems),
+            meta={**(meta or {}), "energy": tuple(energy), "event_actions": actions,
+                  "members": tuple(s.name for s in self.subsystems)})
+
+    def _inputs_reached(self, member: str, output: str, seen=None) -> set[str]:
+        """The assembly's inputs that ``member.output`` depends on, through the members."""
+        seen = set() if seen is None else seen
+        if (member, output) in seen:
+            return set()
+        seen.add((member, output))
+        s = self.by_name[member]
+        out = set()
+        for i in s.depends.get(output, s.feedthrough):
+            src, pos = self.source_of[(member, i)]
+            if src == self.name:
+                out.add(self.inputs[pos])
+            else:
+                out |= self._inputs_reached(src, self.by_name[src].outputs[pos], seen)
+        return out
 
     def _bounds(self, k: int) -> tuple[str, str]:
         """Source of the run-time bounds (start, stop) in p of member k's parameter block."""
@@ -352,6 +513,15 @@ class Assembly:
                 p[self.p_slices[s.name][0] + s.report_flag] = 1.0
         self.module().series(np.ascontiguousarray(t, float), np.ascontiguousarray(y, float), p, out, dout)
         return out[:, :self.n_v], dout
+
+
+def outputs_of(outputs: dict[str, str], member: str, signal: str) -> str:
+    """The name under which a composed assembly shows ``member.signal`` (see
+    :meth:`Assembly.as_subsystem`)."""
+    for o, sig in outputs.items():
+        if sig == f"{member}.{signal}":
+            return o
+    raise ModelError(f"the energy audit reads {member}.{signal}, which the assembly does not show as an output")
 
 
 def _module_of(fn) -> str:

@@ -116,8 +116,8 @@ def build_columns(model, sol: SolveResult):
         for n, col in derived(y[:, a:b], dy[:, a:b], s.states, s.params).items():
             cols[f"{s.name}.{n}"] = col
             units[f"{s.name}.{n}"] = s.units.get(n, "")
-    veh = model.roles["vehicle"]
-    if y.shape[0] and f"{veh}.V" in asm.state_names:
+    veh = model.roles.get("vehicle")
+    if veh and y.shape[0] and f"{veh}.V" in asm.state_names:
         cols[f"{veh}.a_x"] = dy[:, asm.state_names.index(f"{veh}.V")]
         units[f"{veh}.a_x"] = "m/s^2"
     return cols, units, v
@@ -128,8 +128,34 @@ def summarise(model, sol: SolveResult, cols: dict, v: np.ndarray, wall_time_s: f
     """Key figures, audit, settings and statistics of a run (JSON-ready); a 3D car
     run adds the handling figures (:func:`handling_figures`)."""
     asm = model.assembly
-    pt, veh = model.roles["powertrain"], model.roles["vehicle"]
     t = sol.t
+    if model.figures is not None:   # a component on its own
+        figures = model.figures(t, cols) if t.size else {}
+    else:
+        figures = _vehicle_figures(model, t, cols)
+    audit = energy_audit(asm, sol.y, v) if t.size else {}
+    sc = model.scenario
+    return dict(
+        evcosim_version=__version__,
+        scenario=dict(name=model.config["scenario"]["name"], source=sc.source, overrides=sc.overrides,
+                      cycle=model.cycle.name if model.cycle is not None else None,
+                      **({"manoeuvre": manoeuvre_of(model.config)[0]} if "steering" in model.config else {})),
+        status=status, message=message, warnings=[], t_end_s=model.t_end, t_reached_s=float(sol.t_reached),
+        figures=figures,
+        energy_audit=audit,
+        solver=dict(method=sol.solver, status=sol.status, message=sol.message, **sol.stats.as_dict()),
+        wall_time_s=wall_time_s,
+        parameters=model.config,
+        layout="; ".join(f"{s.name}: {s.meta['layout']}" for s in asm.subsystems if "layout" in s.meta),
+        derived_parameters={s.name: {k: v for k, v in s.meta.items()
+                                     if k not in ("energy", "event_actions", "layout") and not callable(v)}
+                            for s in asm.subsystems},
+    )
+
+
+def _vehicle_figures(model, t, cols) -> dict:
+    """The key figures of a vehicle run: powertrain peaks, performance, energy use."""
+    pt, veh = model.roles["powertrain"], model.roles["vehicle"]
     c = lambda n: cols[f"{pt}.{n}"]  # noqa: E731
     speed = cols[f"{veh}.V"] * 3.6
     dist = float(cols[f"{veh}.s"][-1] - cols[f"{veh}.s"][0]) if t.size else 0.0
@@ -162,24 +188,7 @@ def summarise(model, sol: SolveResult, cols: dict, v: np.ndarray, wall_time_s: f
                            tracking_max_abs_kmh=float(np.max(np.abs(err))),
                            tracking_share_outside_2kmh=float(np.mean(np.abs(err) > 2.0)))
         figures.update(handling_figures(model, t, cols))
-    audit = energy_audit(asm, sol.y, v) if t.size else {}
-    sc = model.scenario
-    return dict(
-        evcosim_version=__version__,
-        scenario=dict(name=model.config["scenario"]["name"], source=sc.source, overrides=sc.overrides,
-                      cycle=model.cycle.name if model.cycle is not None else None,
-                      **({"manoeuvre": manoeuvre_of(model.config)[0]} if "steering" in model.config else {})),
-        status=status, message=message, warnings=[], t_end_s=model.t_end, t_reached_s=float(sol.t_reached),
-        figures=figures,
-        energy_audit=audit,
-        solver=dict(method=sol.solver, status=sol.status, message=sol.message, **sol.stats.as_dict()),
-        wall_time_s=wall_time_s,
-        parameters=model.config,
-        layout="; ".join(f"{s.name}: {s.meta['layout']}" for s in asm.subsystems if "layout" in s.meta),
-        derived_parameters={s.name: {k: v for k, v in s.meta.items()
-                                     if k not in ("energy", "event_actions", "layout") and not callable(v)}
-                            for s in asm.subsystems},
-    )
+    return figures
 
 
 # -- handling figures of the 3D car -------------------------------------------------

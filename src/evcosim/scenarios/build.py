@@ -21,6 +21,7 @@ from ..limits import check_table
 from ..params import Param, Schema
 from ..vehicle import bench, longitudinal
 from ..vehicle.car3d import scenario as car_scenario
+from .component_runs import COMPONENT_RUNS
 from .loader import COUPLING, OUTPUT, SCENARIO, SOLVER, Scenario, load_scenario
 
 
@@ -37,6 +38,7 @@ class Model:
     cycle: Cycle | None = None
     roles: dict = field(default_factory=dict)   # role -> subsystem name ("vehicle", "driver", ...)
     input_knots: np.ndarray = field(default_factory=lambda: np.zeros(1))  # driver's table times [s]
+    figures: object = None           # a component run's figures(t, columns) -> dict
 
     @property
     def input_spacing(self) -> float:
@@ -184,11 +186,19 @@ def resolve(sc: Scenario) -> dict:
     """Every section of the scenario validated and completed with defaults; a
     section the run does not use is refused (its settings would be ignored)."""
     top = SCENARIO.resolve(sc.section("scenario"), locate=sc.locate)
-    schemas = schemas_for(top["vehicle_model"], top["driver"], top["coupling"])
+    if top["component"]:
+        for k in ("vehicle_model", "driver", "coupling"):
+            if k in sc.raw.get("scenario", {}):
+                _refuse(sc, f"scenario.{k}", f"is not read by a run of one component (component = "
+                        f"{top['component']!r})", "no vehicle_model, driver or coupling with a component")
+        schemas = {s.section: s for s in (SCENARIO, SOLVER, OUTPUT, *COMPONENT_RUNS[top["component"]].schemas)}
+    else:
+        schemas = schemas_for(top["vehicle_model"], top["driver"], top["coupling"])
     for section in sc.raw:
         if section not in schemas:
             src, line, key = _locate_section(sc, section)
-            choice = ", ".join(f"{k} = {top[k]!r}" for k in ("vehicle_model", "driver", "coupling"))
+            choice = ", ".join(f"{k} = {top[k]!r}" for k in (("component",) if top["component"] else
+                                                               ("vehicle_model", "driver", "coupling")))
             raise ConfigError(f"section [{section}] is not used by {choice}; its settings would be ignored",
                               key=key, source=src, line=line, allowed=", ".join(schemas))
     cfg = {name: schema.resolve(sc.section(name), locate=sc.locate) for name, schema in schemas.items()}
@@ -285,6 +295,8 @@ def build_model(sc: Scenario | str, overrides: list[str] | str | None = None, *,
 def _build(sc: Scenario) -> Model:
     cfg = resolve(sc)
     top = cfg["scenario"]
+    if top["component"]:
+        return _build_component(sc, cfg)
     vsub, vconns, r_wheel, m_eq, extra = VEHICLE_MODELS[top["vehicle_model"]][1](cfg, sc)
     pt = powertrain.build(cfg, wheel_radius=r_wheel)
     dsub, dconns, cyc, knots = DRIVERS[top["driver"]][1](cfg, sc, vsub, m_eq)
@@ -296,9 +308,7 @@ def _build(sc: Scenario) -> Model:
                               allowed="(0, inf) s")
         t_end = cyc.duration
     check_span(sc, cfg, t_end, asm, from_cycle=top["t_end_s"] == 0.0)
-    n = int(round(t_end / top["output_step_s"]))
-    t_eval = np.linspace(0.0, t_end, n + 1) if abs(n * top["output_step_s"] - t_end) < 1e-9 * t_end \
-        else np.append(np.arange(0.0, t_end, top["output_step_s"]), t_end)
+    t_eval = _output_times(t_end, top["output_step_s"])
     actions = {}
     for s in asm.subsystems:
         for ev, act in s.meta.get("event_actions", {}).items():
@@ -307,3 +317,24 @@ def _build(sc: Scenario) -> Model:
                  cycle=cyc, roles=dict(vehicle=vsub.name, powertrain=pt.name, driver=dsub.name,
                                        **{s.name: s.name for s in extra}),
                  input_knots=np.asarray(knots, float))
+
+
+def _output_times(t_end: float, step: float) -> np.ndarray:
+    """The output times: every ``step`` from 0, and ``t_end``."""
+    n = int(round(t_end / step))
+    return np.linspace(0.0, t_end, n + 1) if abs(n * step - t_end) < 1e-9 * t_end \
+        else np.append(np.arange(0.0, t_end, step), t_end)
+
+
+def _build_component(sc: Scenario, cfg: dict) -> Model:
+    """A run of one component (``scenario.component``) against its input history."""
+    top = cfg["scenario"]
+    asm, roles, knots, figures = COMPONENT_RUNS[top["component"]].build(cfg, sc)
+    t_end = top["t_end_s"] or float(knots[-1])
+    if t_end <= 0.0:
+        _refuse(sc, "scenario.t_end_s", "the input history has no length", "(0, inf) s")
+    check_span(sc, cfg, t_end, asm, from_cycle=False)
+    t_eval = _output_times(t_end, top["output_step_s"])
+    actions = {f"{s.name}.{ev}": act for s in asm.subsystems for ev, act in s.meta.get("event_actions", {}).items()}
+    return Model(scenario=sc, config=cfg, assembly=asm, t_end=t_end, t_eval=t_eval, event_actions=actions,
+                 roles=roles, input_knots=np.asarray(knots, float), figures=figures)

@@ -32,6 +32,12 @@ def solver_names() -> tuple[str, ...]:
     return tuple(SOLVERS)
 
 
+def _component_runs():
+    """The component-run registry (:data:`evcosim.scenarios.component_runs.COMPONENT_RUNS`)."""
+    from .component_runs import COMPONENT_RUNS
+    return COMPONENT_RUNS
+
+
 def _drivers():
     """The driver registry (:data:`evcosim.scenarios.build.DRIVERS`), read when checked."""
     from .build import DRIVERS
@@ -48,6 +54,8 @@ SCENARIO = Schema("scenario", [
           pattern=r"[\w\-][\w.\-]*", pattern_doc="a plain file name: letters, digits, '_', '-' and '.', "
           "not starting with '.' (no '/', no '..')"),
     Param("description", "", "-", "one line on what it shows", kind="str"),
+    Param("component", "", "-", "run one powertrain component on its own against an input history "
+          "(empty: a vehicle run)", kind="str", choices=lambda: ("",) + tuple(_component_runs())),
     Param("vehicle_model", "longitudinal", "-", "vehicle subsystem", kind="str",
           choices=("longitudinal", "bench", "car3d")),
     Param("driver", "pedals", "-", "driver subsystem", kind="str", choices=lambda: tuple(_drivers())),
