@@ -62,3 +62,15 @@ def pedal_plant_derivatives(t, x, u, p, dx):
 @njit(cache=True)
 def pedal_plant_outputs(t, x, u, p, v):
     v[0] = x[0]
+
+
+@njit(cache=True)
+def flywheel_derivatives(t, x, u, p, dx):
+    """A flywheel of inertia p[0]: d omega / dt = T / J (input T)."""
+    dx[0] = u[0] / p[0]
+
+
+@njit(cache=True)
+def flywheel_outputs(t, x, u, p, v):
+    """Its speed omega, a function of the state alone."""
+    v[0] = x[0]

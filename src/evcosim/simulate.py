@@ -155,8 +155,9 @@ def _assemble(model, sol, method, coupling, t0) -> Result:
     if sol.event and sol.event.endswith("power_limit") and sol.t.size:
         pt = model.roles["powertrain"]
         U, I = cols[f"{pt}.U_batt"][-1], cols[f"{pt}.I_batt"][-1]
-        message += (f"; the converter draws {I:.0f} A ({U * I / 1e3:.1f} kW, armature current "
-                    f"{cols[f'{pt}.Ia'][-1]:.0f} A) and the terminal voltage has collapsed to {U:.0f} V "
+        motor = (f", armature current {cols[f'{pt}.Ia'][-1]:.0f} A" if f"{pt}.Ia" in cols else "")
+        message += (f"; the converter draws {I:.0f} A ({U * I / 1e3:.1f} kW{motor}) and the terminal "
+                    f"voltage has collapsed to {U:.0f} V "
                     f"(open circuit {cols[f'{pt}.Uoc'][-1]:.0f} V)")
     wall = time.perf_counter() - t0
     summary = summarise(model, sol, cols, v, wall, status, message)

@@ -20,9 +20,12 @@ SHORT = {"bench": [], "full-throttle": [], "pedal-cycle": [], "cycle": ["scenari
 RK4_LIMIT = 1e-12
 
 # cvode-bdf at rtol 1e-12, atol 1e-5 (x the states' scales): measured
-# bench 1.9e-10, full-throttle 2.8e-11, pedal-cycle 4.1e-10, cycle (100 s)
-# 1.06e-9; limits 5 times each, rounded up
-CVODE_LIMIT = {"bench": 1e-9, "full-throttle": 2e-10, "pedal-cycle": 3e-9, "cycle": 6e-9}
+# bench 1.9e-10, pedal-cycle 4.1e-10, cycle (100 s) 1.06e-9; limits 5 times each,
+# rounded up. Full-throttle scatters at this tolerance with the smallest change of the
+# run (the state vector's order, the initial SOC): over soc0 = 1, 0.99, 0.95, 0.9, 0.8
+# and two orders of the powertrain's states the whole balance measured 2.7e-11 to
+# 3.3e-10 and the subsystems' own up to 5.2e-10; limit 2e-9, 4 times the worst
+CVODE_LIMIT = {"bench": 1e-9, "full-throttle": 2e-9, "pedal-cycle": 3e-9, "cycle": 6e-9}
 
 
 @pytest.mark.parametrize("name", list(SHORT))

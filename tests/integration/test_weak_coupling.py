@@ -19,7 +19,7 @@ from evcosim.coupling.weak import examples as ex
 from evcosim.coupling.weak.master import CouplingWarning, Master, WeakOptions
 from evcosim.coupling.weak.native import NativeUnit
 from evcosim.errors import ModelError
-from _scenarios import general_scenarios
+from _scenarios import vehicle_scenarios
 from evcosim.simulate import simulate
 from evcosim.solvers.base import SolverOptions
 
@@ -162,7 +162,7 @@ def test_iteration_nonconvergence_is_reported():
 
 # --- scenarios -----------------------------------------------------------------------
 
-@pytest.mark.parametrize("name", general_scenarios())
+@pytest.mark.parametrize("name", vehicle_scenarios())
 def test_every_built_in_scenario_runs_weakly(name):
     extra = ["scenario.t_end_s=20"] if name == "cycle" else ["scenario.t_end_s=3"]
     tight = simulate(name, extra)

@@ -136,14 +136,36 @@ RF, LF, IF0, TAU = MOTOR["Rf_ohm"], MOTOR["Lf_H"], MOTOR["If0_A"], CTL["tau_fiel
 NB = CTL["fw_base_speed_rpm"]
 
 
-@pytest.mark.parametrize("nm, If", [(0.0, 0.4), (1500.0, 0.35), (2800.0, 0.4), (3500.0, 0.3),
+@pytest.mark.parametrize("nm, If", [(0.0, 0.4), (1500.0, 0.35), (2744.0, 0.4), (2857.0, 0.4), (3500.0, 0.3),
                                     (5600.0, 0.4), (-4200.0, 0.2)])
 def test_smooth_field_weakening_law(nm, If):
-    """If_ref = If0 min(1, n_base / |nm|); field voltage Rf If_ref + Lf (If_ref - If) / tau_f."""
+    """If_ref = If0 min(1, n_base / |nm|) outside the rounded corner (|nm / n_base - 1|
+    >= 0.02); field voltage Rf If_ref + Lf (If_ref - If) / tau_f."""
     If_ref = IF0 * min(1.0, NB / abs(nm)) if nm else IF0
     c, d, lo, hi = ctl.field_command(0, If, nm / RPM, RF, LF, IF0, NB, TAU)
     assert c == pytest.approx(RF * If_ref + LF * (If_ref - If) / TAU, rel=1e-12)
     assert (d, lo, hi) == (0.0, 0.0, 1.0)
+
+
+def test_the_smooth_law_rounds_its_corner_smoothly():
+    """Inside the blend the ratio lies between the two branches' values at the blend's
+    ends, equals 1 / (1 + (r - 1) / 2) at the base speed (the step is 1/2 at its middle),
+    falls monotonically above it, and joins each branch with its value and its first
+    three derivatives (finite differences of the ratio against those of min(1, 1/r)
+    just outside the blend)."""
+    w = ctl.FW_BLEND
+    r = np.linspace(1 - w, 1 + w, 401)
+    f = np.array([ctl.field_ratio(x) for x in r])
+    assert np.all(f <= 1.0015) and np.all(f >= 1 / (1 + w))   # the largest: 1.0013 at r = 0.9947
+    assert ctl.field_ratio(1.0) == pytest.approx(1.0, abs=1e-15)
+    assert np.all(np.diff(f[200:]) < 0)
+    h = 1e-3 * w
+    for end, branch in ((1 - w, lambda x: 1.0), (1 + w, lambda x: 1.0 / x)):
+        xs = end + h * np.arange(-4, 5)
+        a = np.array([ctl.field_ratio(x) for x in xs])
+        b = np.array([branch(x) for x in xs])
+        for k in range(4):
+            assert np.max(np.abs(np.diff(a, k) - np.diff(b, k))) < 1e-9 * h ** k + 1e-13
 
 
 @pytest.mark.parametrize("nm, If, delta", [

@@ -36,7 +36,9 @@ error (``on_soc_limit``), never an extrapolation.
 
 As a subsystem (:func:`build`): states ``U0`` [V], ``SOC`` [-] and the energy
 integrals ``E_chem`` (:math:`\int U_{oc} I\,dt`), ``E_batt_ohmic``, ``E_batt_rc``
-[J]; input the pack current ``I`` [A]; outputs the source voltage
+[J], and on its own (``terminal_energy``) the terminal energy split into discharge
+``E_term_out`` and charge ``E_term_in`` (the bond to what the pack feeds; in the
+powertrain the DC bus books them); input the pack current ``I`` [A]; outputs the source voltage
 :math:`E_0 = U_{oc} - U_0` and resistance :math:`R_0` that the DC bus
 (:mod:`.bus`) solves against, neither depending on ``I`` (so the bus and the
 battery form no algebraic loop), and ``Uoc``, ``SOC``, the capacitor energy
@@ -117,15 +119,20 @@ def soc_rate(I, Q0_Ah):
 
 # -- the subsystem -----------------------------------------------------------------------
 STATES = ("U0", "SOC", "E_chem", "E_batt_ohmic", "E_batt_rc")
+TERMINAL = ("E_term_out", "E_term_in")
 INPUTS = ("I",)
 OUTPUTS = ("E0", "R0", "Uoc", "SOC", "E_cap", "P_chem", "U_term", "P_heat")
-UNITS = dict(U0="V", SOC="-", E_chem="J", E_batt_ohmic="J", E_batt_rc="J", I="A", E0="V", R0="Ohm", Uoc="V",
+UNITS = dict(U0="V", SOC="-", E_chem="J", E_batt_ohmic="J", E_batt_rc="J", E_term_out="J", E_term_in="J", I="A", E0="V", R0="Ohm", Uoc="V",
              E_cap="J", P_chem="W", U_term="V", P_heat="W")
 ENERGY = (
     ("chemical energy drawn from the cells", "state", "E_chem", -1),
     ("battery ohmic loss R0 I^2", "state", "E_batt_ohmic", 1),
     ("battery RC-branch loss U0^2/R1", "state", "E_batt_rc", 1),
     ("battery capacitor energy change", "delta", "E_cap", 1),
+)
+TERMINAL_ENERGY = (
+    ("bond: terminal energy delivered (discharge)", "state", "E_term_out", 1),
+    ("bond: terminal energy taken back (charge)", "state", "E_term_in", -1),
 )
 (P_R0, P_R1, P_C, P_Q0, P_SOC_MIN, P_SOC_MAX, P_N) = range(7)
 N_HEAD = 7
@@ -146,6 +153,10 @@ def derivatives(t, x, u, p, dx):
     dx[2] = _uoc(x, p) * I
     dx[3] = p[P_R0] * I * I
     dx[4] = U0 * U0 / p[P_R1]
+    if x.size > 5:   # the terminal energy, discharge and charge
+        P = (_uoc(x, p) - U0 - p[P_R0] * I) * I
+        dx[5] = max(P, 0.0)
+        dx[6] = max(-P, 0.0)
 
 
 @njit(cache=True)
@@ -175,21 +186,25 @@ def events(t, x, u, p, g):
     g[1] = p[P_SOC_MAX] - x[1] + SOC_MARGIN
 
 
-def build(b: dict, *, name: str = "battery") -> Subsystem:
-    """The pack as a subsystem from the resolved ``[battery]`` section ``b``."""
+def build(b: dict, *, name: str = "battery", terminal_energy: bool = False) -> Subsystem:
+    """The pack as a subsystem from the resolved ``[battery]`` section ``b``; with
+    ``terminal_energy`` it integrates the energy at its terminals too
+    (``E_term_out``, ``E_term_in``, the bond of its own energy balance: on its own,
+    where no bus books them)."""
+    states = STATES + (TERMINAL if terminal_energy else ())
     bp = pack_values(b)
     head = np.zeros(N_HEAD)
     head[[P_R0, P_R1, P_C, P_Q0, P_SOC_MIN, P_SOC_MAX, P_N]] = (bp["R0"], bp["R1"], bp["C"], bp["Q0_Ah"],
                                                               b["soc_min"], b["soc_max"], bp["ocv_soc"].size)
     stop = "stop" if b["on_soc_limit"] == "stop" else "error"
     return Subsystem(
-        name=name, states=STATES, inputs=INPUTS, outputs=OUTPUTS, units=UNITS,
+        name=name, states=states, inputs=INPUTS, outputs=OUTPUTS, units=UNITS,
         params=np.concatenate([head, bp["ocv_soc"], bp["ocv_V"]]),
-        x0=np.array([b["U0_0_V"], b["soc0"], 0.0, 0.0, 0.0]),
+        x0=np.concatenate([[b["U0_0_V"], b["soc0"]], np.zeros(len(states) - 2)]),
         derivatives=derivatives, outputs_fn=outputs, outputs_derivatives_fn=outputs_derivatives,
         feedthrough=INPUTS, depends={o: () for o in OUTPUTS[:5]},
         quadrature=STATES[2:], events_fn=events, event_names=("soc_min", "soc_max"),
         event_messages=(f"SOC reached soc_min = {b['soc_min']}", f"SOC reached soc_max = {b['soc_max']}"),
         # absolute tolerance scales: 10 mV, 1e-8 SOC, 1 J
-        atol=np.array([1e-2, 1e-8, 1.0, 1.0, 1.0]),
-        meta=dict(energy=ENERGY, event_actions=dict(soc_min=stop, soc_max=stop), pack=bp))
+        atol=np.array([1e-2, 1e-8] + [1.0] * (len(states) - 2)),
+        meta=dict(energy=ENERGY + (TERMINAL_ENERGY if terminal_energy else ()), event_actions=dict(soc_min=stop, soc_max=stop), pack=bp))

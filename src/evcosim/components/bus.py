@@ -37,8 +37,8 @@ of the power-limit event) and per port ``<port>_c1, _d1, _lo1, _hi1, _I1, _c2, .
 _I2, _P_loss``; outputs ``U_batt`` [V], ``I_batt`` [A], ``P_batt`` [W], ``disc``
 [V^2] and per port the channel voltages ``<port>_V1``, ``_V2`` [V] and duties
 ``_duty1``, ``_duty2``; states the terminal energy split into discharge
-``E_term_out`` and charge ``E_term_in`` [J] (for the summary; the node itself is
-lossless).
+``E_term_out`` and charge ``E_term_in`` [J] (the summary's energy use and
+regenerated energy; the node itself is lossless and books nothing).
 """
 
 from __future__ import annotations

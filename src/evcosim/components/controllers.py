@@ -24,6 +24,11 @@ Field-weakening control (FWC)
   in speed; the study saw :math:`I_f` oscillate with several integrators. Kept for
   reproduction.
 * ``smooth`` (default) -- :math:`I_{f,ref} = I_{f0} \min(1, n_{base} / |n_m|)`,
+  its corner at the base speed rounded over :math:`|n_m / n_{base} - 1| < 0.02` by a
+  step function all of whose derivatives vanish at the blend's ends
+  (:func:`field_ratio`), so that the reference is infinitely differentiable: a corner
+  in it is a corner in the field current's rate, which an adaptive integrator steps
+  over with an error beyond its tolerance,
   tracked by :math:`\beta = (R_f I_{f,ref} + L_f (I_{f,ref} - I_f) / \tau_f) / U_b`,
   clipped to [0, 1].
 
@@ -62,6 +67,8 @@ constants its laws use (a controller is tuned to its plant).
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numba import njit
 
@@ -96,6 +103,28 @@ def smoothstep(x):
     return x * x * (3.0 - 2.0 * x)
 
 
+FW_BLEND = 0.02   # half-width of the rounded corner of the smooth law, in n_m / n_base
+
+
+@njit(cache=True)
+def field_ratio(r):
+    """min(1, 1/r) for the speed ratio r = n_m / n_base >= 0, with its corner at r = 1
+    rounded: 1 / (1 + (r - 1) sigma(s)) over |r - 1| < FW_BLEND, s = (r - 1 + FW_BLEND)
+    / (2 FW_BLEND), with the C-infinity step sigma(s) = e^(-1/s) / (e^(-1/s) + e^(-1/(1-s))),
+    whose every derivative vanishes at s = 0 and 1: infinitely differentiable
+    everywhere and exactly min(1, 1/r) outside the blend (inside it at most 0.13 %
+    above 1 just below the base speed)."""
+    w = FW_BLEND
+    if r <= 1.0 - w:
+        return 1.0
+    if r >= 1.0 + w:
+        return 1.0 / r
+    s = (r - 1.0 + w) / (2.0 * w)
+    a = math.exp(-1.0 / s)
+    sigma = a / (a + math.exp(-1.0 / (1.0 - s)))
+    return 1.0 / (1.0 + (r - 1.0) * sigma)
+
+
 @njit(cache=True)
 def field_command(law, If, wm, Rf, Lf, If0, n_base_rpm, tau_f):
     """Field channel (c [V], d, lo, hi) for FWC law code ``law``."""
@@ -108,8 +137,7 @@ def field_command(law, If, wm, Rf, Lf, If0, n_base_rpm, tau_f):
             elif nm > 4300.0:
                 delta = -0.005
         return Rf * If, delta, 0.0, 1.0
-    ratio = 1.0 if nm <= n_base_rpm else n_base_rpm / nm
-    If_ref = If0 * ratio
+    If_ref = If0 * field_ratio(nm / n_base_rpm)
     return Rf * If_ref + Lf * (If_ref - If) / tau_f, 0.0, 0.0, 1.0
 
 

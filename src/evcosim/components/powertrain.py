@@ -39,10 +39,12 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Callable
 
+import numpy as np
+
 from ..coupling.tight import Assembly
 from ..params import Param, Schema
 from ..subsystem import Subsystem
-from . import battery, bus, chopper, controllers, dc_motor, transmission
+from . import battery, bus, chopper, controllers, dc_motor, inverter, pmsm, pmsm_control, transmission
 
 INPUTS = ("gas", "brake", "omega_axle")
 OUTPUTS = ("T_axle", "T_brake_front", "T_brake_rear", "wm", "nm_rpm", "Tm", "Pm", "alpha", "beta",
@@ -61,6 +63,7 @@ class Drive:
     schemas: tuple
     build: Callable
     doc: str
+    machine: str        # the section that holds the rotor inertia J_kgm2
 
 
 def _dc_drive(cfg: dict, wheel_radius: float):
@@ -81,9 +84,34 @@ def _dc_drive(cfg: dict, wheel_radius: float):
     return members, conns, outputs, ("chopper",)
 
 
+def _pmsm_drive(cfg: dict, wheel_radius: float):
+    m, tr = cfg["pmsm"], cfg["transmission"]
+    bp = battery.pack_values(cfg["battery"])
+    U0 = float(np.interp(cfg["battery"]["soc0"], bp["ocv_soc"], bp["ocv_V"])) - cfg["battery"]["U0_0_V"]
+    members = [inverter.build(cfg["inverter"]), pmsm.build(m),
+               pmsm_control.build(cfg["pmsm_control"], m, tr, wheel_radius=wheel_radius, U0=U0)]
+    conns = [("powertrain.gas", "controller.gas"), ("powertrain.brake", "controller.brake"),
+             ("powertrain.omega_axle", "controller.omega_axle"), ("gear.wm", "controller.wm"),
+             ("motor.id", "controller.id"), ("motor.iq", "controller.iq"), ("gear.T_axle", "controller.T_axle"),
+             ("bus.U_batt", "controller.U_batt"),
+             ("controller.vd", "inverter.vd"), ("controller.vq", "inverter.vq"), ("motor.id", "inverter.id"),
+             ("motor.iq", "inverter.iq"), ("controller.U_meas", "inverter.U_meas"),
+             *((f"inverter.{n}", f"bus.inverter_{n}") for n in chopper.OUTPUTS),
+             ("bus.inverter_V1", "motor.vd"), ("bus.inverter_V2", "motor.vq"), ("gear.wm", "motor.wm"),
+             ("motor.Tm", "gear.Tm")]
+    outputs = dict(T_brake_front="controller.T_brake_front", T_brake_rear="controller.T_brake_rear",
+                   Tm="motor.Tm", P_conv_loss="inverter.P_loss", E_mag="motor.E_mag", vd="bus.inverter_V1",
+                   vq="bus.inverter_V2", id_ref="controller.id_ref", iq_ref="controller.iq_ref",
+                   T_ref="controller.T_ref", U_meas="controller.U_meas")
+    return members, conns, outputs, ("inverter",)
+
+
 MOTORS = {
     "dc": Drive((dc_motor.SCHEMA, chopper.SCHEMA, controllers.SCHEMA), _dc_drive,
-                "separately excited DC machine on a two-channel chopper (the reference study's)"),
+                "separately excited DC machine on a two-channel chopper (the reference study's)", "motor"),
+    "pmsm": Drive((pmsm.SCHEMA, inverter.SCHEMA, pmsm_control.SCHEMA), _pmsm_drive,
+                  "interior permanent-magnet synchronous machine on an IGBT inverter, MTPA / field weakening / "
+                  "MTPV and PI current control", "pmsm"),
 }
 """Motor types: name -> :class:`Drive`."""
 
@@ -92,31 +120,37 @@ SCHEMA = Schema("powertrain", [
           choices=lambda: tuple(MOTORS)),
 ], doc="the powertrain's layout")
 
-SCHEMAS = (SCHEMA, dc_motor.SCHEMA, battery.SCHEMA, chopper.SCHEMA, transmission.SCHEMA, controllers.SCHEMA)
+SCHEMAS = (SCHEMA, battery.SCHEMA, transmission.SCHEMA)
+"""The sections every vehicle run reads; each motor type adds its own (``Drive.schemas``)."""
+
+
+def rotor_inertia(cfg: dict) -> float:
+    """The rotor inertia [kg m^2] of the scenario's motor (resolved sections ``cfg``)."""
+    return cfg[MOTORS[cfg["powertrain"]["motor"]].machine]["J_kgm2"]
 
 
 def build(cfg: dict, *, wheel_radius: float, name: str = "powertrain") -> Subsystem:
     """The powertrain subsystem from resolved sections ``cfg[section]`` (SI values).
 
     ``wheel_radius`` [m] converts the regeneration cut-off speed to wheel speed."""
-    drive = MOTORS[cfg.get("powertrain", {}).get("motor", "dc")]
+    drive = MOTORS[cfg["powertrain"]["motor"]]
     b, tr = cfg["battery"], cfg["transmission"]
     members, conns, outs, ports = drive.build(cfg, wheel_radius)
     # the energy audit lists the members' terms in this order: source first
     members = [battery.build(b), *members, transmission.build(tr), bus.build(ports)]
     conns = conns + [("powertrain.omega_axle", "gear.omega_axle"), ("battery.E0", "bus.E0"),
                      ("battery.R0", "bus.R0"), ("battery.Uoc", "bus.Uoc"), ("bus.I_batt", "battery.I")]
-    outputs = {o: dict(T_axle="gear.T_axle", wm="gear.wm", nm_rpm="gear.nm_rpm", Pm="gear.Pm",
-                       U_batt="bus.U_batt", I_batt="bus.I_batt", P_batt="bus.P_batt", Uoc="battery.Uoc",
-                       P_chem="battery.P_chem", disc="bus.disc", E_cap="battery.E_cap", **outs)[o]
-               for o in OUTPUTS}
+    shown = dict(T_axle="gear.T_axle", wm="gear.wm", nm_rpm="gear.nm_rpm", Pm="gear.Pm", U_batt="bus.U_batt",
+                 I_batt="bus.I_batt", P_batt="bus.P_batt", Uoc="battery.Uoc", P_chem="battery.P_chem",
+                 disc="bus.disc", E_cap="battery.E_cap", **outs)
+    # the DC machine's outputs in their order, then the other drives' own
+    outputs = {o: shown[o] for o in (*(o for o in OUTPUTS if o in shown), *(o for o in shown if o not in OUTPUTS))}
     asm = Assembly(members, conns, name=name, inputs=INPUTS)
     bp = battery.pack_values(b)
-    m = cfg["motor"]
-    sub = asm.as_subsystem(outputs, meta=dict(
+    sub = asm.as_subsystem(outputs, meta=dict(motor=cfg["powertrain"]["motor"],
         pack_R0_ohm=bp["R0"], pack_R1_ohm=bp["R1"], pack_C_F=bp["C"], pack_Q_Ah=bp["Q0_Ah"],
         pack_U_nominal_V=bp["U_nominal"], pack_energy_kWh=bp["Q0_Ah"] * bp["U_nominal"] / 1000.0,
-        motor_J_kgm2=m["J_kgm2"], ratio=tr["ratio"], efficiency=tr["efficiency"]))
+        motor_J_kgm2=rotor_inertia(cfg), ratio=tr["ratio"], efficiency=tr["efficiency"]))
     n_e = len(sub.quadrature)
     sub.meta["layout"] = (f"{sub.n_x - n_e} electrical states ({', '.join(s for s in sub.states if s not in sub.quadrature)})"
                           f" and {n_e} energy integrals, from {len(members)} components "

@@ -168,7 +168,8 @@ def _vehicle_figures(model, t, cols) -> dict:
             peak_motor_power_kW=float(np.max(c("Pm")) / 1e3),
             peak_regen_motor_power_kW=float(max(-np.min(c("Pm")), 0.0) / 1e3),
             peak_battery_power_kW=float(np.max(c("P_batt")) / 1e3),
-            peak_armature_current_A=float(np.max(np.abs(c("Ia")))),
+            **({"peak_armature_current_A": float(np.max(np.abs(c("Ia"))))} if f"{pt}.Ia" in cols else
+               {"peak_stator_current_A": float(np.max(np.hypot(c("id"), c("iq"))))} if f"{pt}.id" in cols else {}),
             peak_battery_current_A=float(np.max(np.abs(c("I_batt")))),
             battery_voltage_min_V=float(np.min(c("U_batt"))),
             battery_voltage_max_V=float(np.max(c("U_batt"))),

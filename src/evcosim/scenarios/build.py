@@ -48,7 +48,7 @@ class Model:
 
 def _vehicle_longitudinal(cfg, sc=None):
     ig = cfg["transmission"]["ratio"]
-    sub = longitudinal.build(cfg["vehicle"], driveline_inertia=cfg["motor"]["J_kgm2"] * ig ** 2)
+    sub = longitudinal.build(cfg["vehicle"], driveline_inertia=powertrain.rotor_inertia(cfg) * ig ** 2)
     conns = [("vehicle.omega_axle", "powertrain.omega_axle"), ("powertrain.T_axle", "vehicle.T_axle"),
              ("powertrain.T_brake_front", "vehicle.T_brake_front"),
              ("powertrain.T_brake_rear", "vehicle.T_brake_rear")]
@@ -57,7 +57,7 @@ def _vehicle_longitudinal(cfg, sc=None):
 
 
 def _vehicle_bench(cfg, sc=None):
-    sub = bench.build(cfg["bench"], motor_inertia=cfg["motor"]["J_kgm2"], ratio=cfg["transmission"]["ratio"],
+    sub = bench.build(cfg["bench"], motor_inertia=powertrain.rotor_inertia(cfg), ratio=cfg["transmission"]["ratio"],
                       efficiency=cfg["transmission"]["efficiency"])
     conns = [("bench.omega_axle", "powertrain.omega_axle"), ("powertrain.T_axle", "bench.T_axle")]
     return sub, conns, cfg["bench"]["wheel_radius_m"], cfg["bench"]["mass_kg"], []
@@ -155,14 +155,16 @@ USED_WITH = {"coupling": ("coupling", "weak")}
 
 def all_schemas() -> list:
     """Every section's schema, common ones first (``evcosim params``, the manual's reference)."""
-    return list(COMMON.values()) + [s for v in VEHICLE_MODELS.values() for s in v[0]] + \
-        [d[0] for d in DRIVERS.values()]
+    return list(COMMON.values()) + [s for d in powertrain.MOTORS.values() for s in d.schemas] + \
+        [s for v in VEHICLE_MODELS.values() for s in v[0]] + [d[0] for d in DRIVERS.values()]
 
 
-def schemas_for(vehicle_model: str, driver: str, coupling: str = "weak") -> dict:
-    """Section name -> schema for one choice of vehicle model, driver and coupling."""
+def schemas_for(vehicle_model: str, driver: str, coupling: str = "weak", motor: str = "dc") -> dict:
+    """Section name -> schema for one choice of vehicle model, driver, coupling and motor."""
     top = dict(vehicle_model=vehicle_model, driver=driver, coupling=coupling)
     out = {n: s for n, s in COMMON.items() if n not in USED_WITH or top[USED_WITH[n][0]] == USED_WITH[n][1]}
+    for s in powertrain.MOTORS[motor].schemas:
+        out[s.section] = s
     for vs in VEHICLE_MODELS[vehicle_model][0]:
         out[vs.section] = vs
     ds = DRIVERS[driver][0]
@@ -193,12 +195,15 @@ def resolve(sc: Scenario) -> dict:
                         f"{top['component']!r})", "no vehicle_model, driver or coupling with a component")
         schemas = {s.section: s for s in (SCENARIO, SOLVER, OUTPUT, *COMPONENT_RUNS[top["component"]].schemas)}
     else:
-        schemas = schemas_for(top["vehicle_model"], top["driver"], top["coupling"])
+        motor = powertrain.SCHEMA.resolve(sc.section("powertrain"), locate=sc.locate)["motor"]
+        schemas = schemas_for(top["vehicle_model"], top["driver"], top["coupling"], motor)
     for section in sc.raw:
         if section not in schemas:
             src, line, key = _locate_section(sc, section)
             choice = ", ".join(f"{k} = {top[k]!r}" for k in (("component",) if top["component"] else
                                                                ("vehicle_model", "driver", "coupling")))
+            if not top["component"]:
+                choice += f", powertrain.motor = {motor!r}"
             raise ConfigError(f"section [{section}] is not used by {choice}; its settings would be ignored",
                               key=key, source=src, line=line, allowed=", ".join(schemas))
     cfg = {name: schema.resolve(sc.section(name), locate=sc.locate) for name, schema in schemas.items()}

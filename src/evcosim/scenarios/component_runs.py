@@ -51,7 +51,8 @@ def profile_source(t: np.ndarray, current: np.ndarray, name: str = "profile") ->
     return Subsystem(name=name, states=("E_out",), inputs=("U",), outputs=("I",),
                      units=dict(E_out="J", U="V", I="A"), params=pack_table(t, current), x0=np.zeros(1),
                      derivatives=_profile_derivatives, outputs_fn=_profile_outputs, quadrature=("E_out",),
-                     atol=np.ones(1), meta=dict(energy=(("energy taken at the terminals", "state", "E_out", 1),)))
+                     atol=np.ones(1), meta=dict(energy=(("bond: energy received at the terminals", "state", "E_out", -1),
+                                       ("energy taken by the imposed current", "state", "E_out", 1))))
 
 
 def _rows(cfg, sc) -> np.ndarray:
@@ -121,7 +122,7 @@ def _read_csv(name: str, sc) -> np.ndarray:
 
 def _battery_run(cfg: dict, sc):
     rows = _rows(cfg["profile"], sc)
-    bat = battery.build(cfg["battery"])
+    bat = battery.build(cfg["battery"], terminal_energy=True)
     prof = profile_source(rows[:, 0] - rows[0, 0], rows[:, 1])
     asm = Assembly([prof, bat], [("profile.I", "battery.I"), ("battery.U_term", "profile.U")])
     return asm, dict(battery=bat.name, profile=prof.name), rows[:, 0] - rows[0, 0], _battery_figures

@@ -15,6 +15,7 @@ from __future__ import annotations
 import dataclasses
 import math
 
+from ...components import powertrain
 from ...errors import ConfigError
 from ...params import Param, Schema
 
@@ -61,7 +62,7 @@ def car_build(cfg: dict, announce=None):
     ig = cfg["transmission"]["ratio"]
     if announce:
         announce()
-    return build(car, tyre=tyre, driveline_inertia=cfg["motor"]["J_kgm2"] * ig ** 2,
+    return build(car, tyre=tyre, driveline_inertia=powertrain.rotor_inertia(cfg) * ig ** 2,
                  driven=c["driven_axles"] or None, mu=(c["mu_left"], c["mu_right"]), profiles=profiles,
                  grade=math.atan(c["grade_percent"] / 100.0), g=c["g_mps2"], v0=c["v0_mps"],
                  brake_w_eps=c["brake_w_eps_radps"])
@@ -100,7 +101,7 @@ def vehicle_car3d(cfg, sc=None):
     r = cb.tyre.unloaded_radius_m
     mass = sum(b.mass for b in cb.system.model.bodies)
     spin = sum(b.inertia[1][1] for b in cb.system.model.bodies if b.name.startswith("wheel_"))
-    m_eq = mass + (spin + cfg["motor"]["J_kgm2"] * cfg["transmission"]["ratio"] ** 2) / r ** 2
+    m_eq = mass + (spin + powertrain.rotor_inertia(cfg) * cfg["transmission"]["ratio"] ** 2) / r ** 2
     sub.meta["road_load"] = road_load(cfg, cb, mass)
     return sub, conns, r, m_eq, [st]
 

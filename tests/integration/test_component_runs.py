@@ -1,0 +1,87 @@
+"""Components on their own (``scenario.component``): the battery pack against a
+current profile, checked against the closed form and an independent integration."""
+
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+from evcosim.components.battery import SCHEMA, pack_values
+from evcosim.errors import ConfigError
+from evcosim.simulate import simulate
+
+B = pack_values(SCHEMA.defaults())
+
+
+def test_constant_current_discharge_is_the_closed_form():
+    """I = 62 A (2C of the 31 Ah pack's 62 Ah) for 1200 s from SOC 0.9:
+    SOC = 0.9 - I t / (3600 Q), U0 = I R1 (1 - exp(-t / tau)), tau = R1 C,
+    U = Uoc(SOC) - U0 - R0 I, and the heat R0 I^2 t + I^2 R1 (t - 2 tau (1 - e^-t/tau)
+    + tau / 2 (1 - e^-2t/tau))."""
+    I, T = 62.0, 1200.0
+    r = simulate("battery-profile", [f"profile.current=[[0, {I}], [{T}, {I}]]", "scenario.output_step_s=10"],
+                 rtol=1e-9, atol=1e-6)
+    assert r.status == "success", r.message
+    t = r.t
+    tau = B["R1"] * B["C"]
+    soc = 0.9 - I * t / (3600.0 * B["Q0_Ah"])
+    u0 = I * B["R1"] * (1.0 - np.exp(-t / tau))
+    u = np.interp(soc, B["ocv_soc"], B["ocv_V"]) - u0 - B["R0"] * I
+    heat = B["R0"] * I * I * t + I * I * B["R1"] * (t - 2 * tau * (1 - np.exp(-t / tau))
+                                                    + 0.5 * tau * (1 - np.exp(-2 * t / tau)))
+    assert np.max(np.abs(r["battery.SOC"] - soc)) < 1e-9
+    assert np.max(np.abs(r["battery.U0"] - u0)) < 1e-6 * I * B["R1"]
+    assert np.max(np.abs(r["battery.U_term"] - u)) < 1e-6
+    assert np.max(np.abs(r["battery.E_batt_ohmic"] + r["battery.E_batt_rc"] - heat)) < 1e-6 * heat[-1]
+    assert r.summary["figures"]["charge_throughput_Ah"] == pytest.approx(I * T / 3600.0, rel=1e-12)
+
+
+def test_a_current_profile_matches_an_independent_integration():
+    """The built-in profile (discharge, charge, rest) against SciPy's Radau on the
+    same Randles equations written here: terminal voltage within 1 mV."""
+    r = simulate("battery-profile", rtol=1e-9, atol=1e-6)
+    assert r.status == "success", r.message
+    rows = np.array([[0, 0], [1, 62], [1200, 62], [1201, -31], [1800, -31], [1801, 0], [2400, 0]], float)
+
+    def current(t):
+        return np.interp(t, rows[:, 0], rows[:, 1])
+
+    def f(t, y):
+        I = current(t)
+        return [(I - y[0] / B["R1"]) / B["C"], -I / (3600.0 * B["Q0_Ah"])]
+
+    ref = solve_ivp(f, (0.0, 2400.0), [0.0, 0.9], method="Radau", t_eval=r.t, rtol=1e-10, atol=1e-10,
+                    max_step=0.5)
+    u = np.interp(ref.y[1], B["ocv_soc"], B["ocv_V"]) - ref.y[0] - B["R0"] * current(r.t)
+    assert np.max(np.abs(r["battery.U_term"] - u)) < 1e-3
+    assert np.max(np.abs(r["battery.SOC"] - ref.y[1])) < 1e-8
+    # the audit books the heat and the energy taken at the terminals against the chemical energy
+    assert r.summary["energy_audit"]["relative_residual"] < 1e-6
+
+
+def test_a_profile_from_a_csv_file(tmp_path):
+    (tmp_path / "p.csv").write_text("t_s,I_A\n0,10\n100,10\n100.5,-10\n200,-10\n")
+    r = simulate("battery-profile", [f"profile.file={tmp_path / 'p.csv'}", "profile.current=[]"])
+    assert r.status == "success" and r.t[-1] == 200.0
+    assert r["profile.I"][0] == 10.0 and r["profile.I"][-1] == -10.0
+
+
+@pytest.mark.parametrize("text, line, what", [
+    ("t_s,I_A\n0,10\n5,ten\n", 3, "is not a number"),
+    ("t_s,I_A\n0,10\n0,12\n", 3, "does not increase"),
+    ("time,I_A\n0,10\n", 1, "lacks the columns"),
+])
+def test_a_bad_profile_file_names_its_line(tmp_path, text, line, what):
+    (tmp_path / "p.csv").write_text(text)
+    with pytest.raises(ConfigError, match=what) as e:
+        simulate("battery-profile", [f"profile.file={tmp_path / 'p.csv'}", "profile.current=[]"])
+    assert e.value.line == line
+
+
+def test_a_vehicle_key_in_a_component_run_is_refused_on_the_command_line():
+    p = subprocess.run([sys.executable, "-m", "evcosim.cli", "run", "battery-profile", "--set",
+                        "scenario.driver=cycle"], capture_output=True, text=True)
+    assert p.returncode == 2
+    assert "scenario.driver" in p.stderr and "Traceback" not in p.stderr and len(p.stderr.strip().splitlines()) == 1
