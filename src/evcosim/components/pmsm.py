@@ -132,7 +132,9 @@ def mtpv(q, psi):
 @njit(cache=True)
 def circle_ellipse(q, Is, psi):
     """(i_d, i_q) where the current circle |i| = Is meets the flux ellipse |psi| = psi
-    (the larger i_d, the field-weakening point at full current); i_q < 0 if they do not meet."""
+    (of the two, the larger i_d in [-Is, 0]: the field-weakening point at full
+    current, a positive i_d would weaken the torque's reluctance part); i_q < 0 if
+    they do not meet."""
     ld, lq, lam = q[P_LD], q[P_LQ], q[P_LAM]
     # (Ld^2 - Lq^2) i_d^2 + 2 lam Ld i_d + lam^2 + Lq^2 Is^2 - psi^2 = 0
     a = ld * ld - lq * lq
@@ -141,11 +143,14 @@ def circle_ellipse(q, Is, psi):
     disc = b * b - 4.0 * a * c
     if disc < 0.0:
         return 0.0, -1.0
-    i_d = (-b - math.sqrt(disc)) / (2.0 * a)   # a < 0: this is the larger root
-    r = Is * Is - i_d * i_d
-    if r < 0.0:
-        return i_d, -1.0
-    return i_d, math.sqrt(r)
+    sq = math.sqrt(disc)
+    best = -1e300
+    for i_d in ((-b - sq) / (2.0 * a), (-b + sq) / (2.0 * a)):
+        if -Is <= i_d <= 0.0 and i_d > best:
+            best = i_d
+    if best == -1e300:
+        return 0.0, -1.0
+    return best, math.sqrt(max(Is * Is - best * best, 0.0))
 
 
 @njit(cache=True)

@@ -7,8 +7,9 @@ blending.
    also keeps the controller's outputs independent of the bus voltage being solved,
    so there is no algebraic loop). The largest phase-voltage amplitude is
    :math:`V_{lim} = U_m / \sqrt 3` (space-vector PWM, linear range) and the flux limit
-   the references respect :math:`\psi_{max} = k_V V_{lim} / |\omega_e|`, with the
-   margin :math:`k_V` < 1 left for the resistive drop and the current controller.
+   the references respect :math:`\psi_{max} = (k_V V_{lim} - R_s I_{max}) /
+   |\omega_e|`: the resistive drop at full current and a margin :math:`k_V` < 1 for
+   the current controller are held back.
 2. **Torque command.** The envelope :math:`T_{env}` is the machine's largest torque
    within its current limit and :math:`\psi_{max}`
    (:func:`evcosim.components.pmsm.max_torque`), capped at :math:`P_{max} /
@@ -51,7 +52,8 @@ from numba import njit
 from ..params import Param, Schema
 from ..subsystem import Subsystem
 from .controllers import smoothstep
-from .pmsm import N_MACHINE, P_LAM, P_LD, P_LQ, P_PP, P_RS, current_for_torque, machine_params, max_torque
+from .pmsm import (N_MACHINE, P_IMAX, P_LAM, P_LD, P_LQ, P_PP, P_RS, current_for_torque, machine_params,
+                   max_torque)
 
 SCHEMA = Schema("pmsm_control", [
     Param("current_bandwidth_Hz", 200.0, "Hz", "bandwidth of the PI current control", lo=0.0, lo_open=True),
@@ -88,7 +90,10 @@ def envelope(q, wm, U):
     """The torque the drive can give at the shaft speed wm [rad/s] from the DC-link
     voltage U [V]: the machine's envelope at the flux limit, capped by the power rating."""
     we = abs(q[P_PP] * wm)
-    psi = q[C_KV] * U / SQRT3 / we if we > 0.0 else 1e30
+    # what the references may use of the modulation limit: the margin, less the
+    # resistive drop at full current
+    V = max(q[C_KV] * U / SQRT3 - q[P_RS] * q[P_IMAX], 0.0)
+    psi = V / we if we > 0.0 else 1e30
     T = max_torque(q, psi)[0]
     if abs(wm) > 0.0:
         T = min(T, q[C_PMAX] / abs(wm))
