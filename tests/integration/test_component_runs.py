@@ -85,3 +85,57 @@ def test_a_vehicle_key_in_a_component_run_is_refused_on_the_command_line():
                         "scenario.driver=cycle"], capture_output=True, text=True)
     assert p.returncode == 2
     assert "scenario.driver" in p.stderr and "Traceback" not in p.stderr and len(p.stderr.strip().splitlines()) == 1
+
+
+# --- the motor map ------------------------------------------------------------------
+
+@pytest.fixture(scope="module")
+def dc_map():
+    return simulate("motor-map", ["map.n_speeds=9"])
+
+
+def test_the_dc_map_reaches_the_machines_steady_full_duty_torque(dc_map):
+    """At each held speed the largest torque is the machine's steady state at full
+    armature duty, Tm = Lm If (Ua - Lm If wm) / Ra, read with the run's own Ua, If
+    and wm at that sample (the armature's 39 ms time constant against 1 s ramps:
+    within 1 %)."""
+    from evcosim.components.dc_motor import SCHEMA as DC
+    from evcosim.scenarios.component_runs import envelope
+    r = dc_map
+    assert r.status == "success", r.message
+    m = DC.defaults()
+    speeds, hi, lo = envelope(r.columns)
+    assert speeds.size == 9 and hi[0] > 200.0
+    for s, T in zip(speeds[1:], hi[1:]):
+        at = np.flatnonzero(np.isclose(r["powertrain.nm_rpm"], s))
+        k = at[np.argmax(r["powertrain.Tm"][at])]
+        If, Ua, wm = r["powertrain.If"][k], r["powertrain.Ua"][k], r["powertrain.wm"][k]
+        assert T == pytest.approx(m["Lm_H"] * If * (Ua - m["Lm_H"] * If * wm) / m["Ra_ohm"], rel=0.01)
+
+
+def test_the_map_figure_and_figures(dc_map, tmp_path):
+    from evcosim.results.figures import write_figures
+    f = dc_map.summary["figures"]
+    assert 0.5 < f["peak_drive_efficiency"] < 1.0 and f["map_points"] > 1000
+    files = write_figures(dc_map.t, dc_map.columns, dc_map.units, tmp_path, dc_map.summary)
+    assert tmp_path / "efficiency_map.png" in files
+
+
+def test_the_pmsm_map_reaches_its_envelope():
+    """The PMSM drive on the dynamometer up to 12000 rpm: at each held speed the
+    largest motoring torque is the drive's envelope at the measured DC-link voltage
+    (current limit below base speed, voltage limit and power rating above), within
+    1 %; generating, the full brake pedal asks for more than it (499 N m at the motor)
+    and gets the envelope at the voltage then, which the charging current raises."""
+    from evcosim.components import pmsm, pmsm_control
+    from evcosim.scenarios.component_runs import envelope
+    r = simulate("motor-map", ["powertrain.motor=pmsm", "map.n_max_rpm=12000", "map.n_speeds=9"])
+    assert r.status == "success", r.message
+    q = pmsm_control.build(pmsm_control.SCHEMA.defaults(), pmsm.SCHEMA.defaults(), dict(ratio=8.25, efficiency=0.98),
+                           wheel_radius=0.3, U0=330.0).params
+    speeds, hi, lo = envelope(r.columns)
+    for s in speeds[1:]:    # at rest the brake does not regenerate
+        at = np.flatnonzero(np.isclose(r["powertrain.nm_rpm"], s))
+        for k in (at[np.argmax(r["powertrain.Tm"][at])], at[np.argmin(r["powertrain.Tm"][at])]):
+            T_env = pmsm_control.envelope(q, r["powertrain.wm"][k], r["powertrain.U_meas"][k])[0]
+            assert abs(r["powertrain.Tm"][k]) == pytest.approx(T_env, rel=0.01), s

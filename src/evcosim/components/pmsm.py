@@ -199,11 +199,13 @@ def max_torque(q, psi):
 def current_for_torque(q, T, psi):
     """(i_d, i_q) for the torque |T| <= :func:`max_torque` at the flux limit ``psi``:
     MTPA where its flux fits, else the point of the constant-torque curve on the flux
-    limit (bisection in i_d between the MTPA point and the envelope's); i_q takes T's sign."""
+    limit (bisection in i_d between the MTPA point and the envelope's); i_q takes T's
+    sign. At T = 0 above the speed where the magnets' flux alone exceeds the limit
+    this is the current i_d = (psi - lambda_pm) / L_d that holds the voltage."""
     s = 1.0 if T >= 0.0 else -1.0
     T = abs(T)
-    if T == 0.0:
-        return 0.0, 0.0
+    # T = 0 too: above the speed where the magnets' flux alone exceeds the limit,
+    # holding no torque still takes a field-weakening current
     i_d, i_q = mtpa(q, mtpa_current(q, T))
     if flux(q, i_d, i_q) <= psi:
         return i_d, s * i_q

@@ -14,6 +14,8 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
+import numpy as np
+
 
 def _meta(summary, *keys):
     """summary[k0][k1]..., or None where a level is missing or not a table."""
@@ -172,7 +174,34 @@ def _path(t, cols, units, ax, summary):
     return True
 
 
+def _efficiency_map(t, cols, units, ax, summary):
+    """The motor-map run's efficiency over speed and torque, with its envelope."""
+    if "dyno.E_dyno" not in cols:
+        return False
+    from ..scenarios.component_runs import efficiency, envelope
+    n, T, eta = efficiency(t, cols)
+    if eta.size < 3:
+        return False
+    from matplotlib.tri import Triangulation
+    speeds, hi, lo = envelope(cols)
+    tri = Triangulation(n, T)
+    # the triangulation spans the points' hull: keep the triangles inside the envelope
+    cn, cT = n[tri.triangles].mean(axis=1), T[tri.triangles].mean(axis=1)
+    tri.set_mask((cT > np.interp(cn, speeds, hi)) | (cT < np.interp(cn, speeds, lo)))
+    levels = [0.5, 0.6, 0.7, 0.8, 0.85, 0.88, 0.9, 0.92, 0.94, 0.96, 0.98, 1.0]
+    cs = ax.tricontourf(tri, np.clip(eta, 0.5, 1.0), levels=levels, cmap="viridis")
+    ax.figure.colorbar(cs, ax=ax, label="efficiency of motor and converter [-]")
+    ax.plot(speeds, hi, color="k", label="envelope")
+    ax.plot(speeds, lo, color="k")
+    ax.set_xlabel("motor speed [rpm]")
+    ax.set_ylabel("motor torque [N m]")
+    ax.set_title("efficiency map (motoring above, generating below)")
+    ax.legend(loc="upper right")
+    return True
+
+
 FIGURES = {
+    "efficiency_map": _efficiency_map,
     "torque_power_vs_speed": _torque_power,
     "currents": _time_plot(["powertrain.Ia", "powertrain.If"], "armature and field current"),
     "battery_current_voltage": _time_plot(["powertrain.I_batt", "powertrain.U_batt"],

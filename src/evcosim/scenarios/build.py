@@ -193,7 +193,11 @@ def resolve(sc: Scenario) -> dict:
             if k in sc.raw.get("scenario", {}):
                 _refuse(sc, f"scenario.{k}", f"is not read by a run of one component (component = "
                         f"{top['component']!r})", "no vehicle_model, driver or coupling with a component")
-        schemas = {s.section: s for s in (SCENARIO, SOLVER, OUTPUT, *COMPONENT_RUNS[top["component"]].schemas)}
+        run = COMPONENT_RUNS[top["component"]]
+        schemas = {s.section: s for s in (SCENARIO, SOLVER, OUTPUT, *run.schemas)}
+        if run.powertrain:
+            motor = powertrain.SCHEMA.resolve(sc.section("powertrain"), locate=sc.locate)["motor"]
+            schemas.update({s.section: s for s in (*powertrain.SCHEMAS, *powertrain.MOTORS[motor].schemas)})
     else:
         motor = powertrain.SCHEMA.resolve(sc.section("powertrain"), locate=sc.locate)["motor"]
         schemas = schemas_for(top["vehicle_model"], top["driver"], top["coupling"], motor)
