@@ -1,4 +1,4 @@
-"""Components on their own: runs of one powertrain component against an imposed
+r"""Components on their own: runs of one powertrain component against an imposed
 input history, registered in :data:`COMPONENT_RUNS` (``scenario.component``).
 
 ``battery``: the pack (:mod:`evcosim.components.battery`) against a current
