@@ -114,3 +114,23 @@ def test_the_pmsm_launch_beats_the_dc_machine():
     assert pm.summary["figures"]["t_0_50kmh_s"] < dc.summary["figures"]["t_0_50kmh_s"]
     assert pm.summary["figures"]["peak_motor_torque_Nm"] == pytest.approx(
         pmsm.max_torque(Q, 1e30)[0], rel=1e-3)
+
+
+def test_the_quasi_static_drive_uses_the_dynamic_drives_energy_on_udds():
+    """powertrain.electrical = "quasi-static" (ideal current tracking, no current
+    states) against the dynamic drive on the whole UDDS: energy use within 1 %
+    (measured 0.011 %), the same speed tracking."""
+    dyn = simulate("cycle", ["powertrain.motor=pmsm"])
+    qs = simulate("cycle", ["powertrain.motor=pmsm", "powertrain.electrical=quasi-static"])
+    assert dyn.status == qs.status == "success"
+    e_d, e_q = (r.summary["figures"]["energy_use_Wh_per_km"] for r in (dyn, qs))
+    assert abs(e_q / e_d - 1.0) < 0.01
+    assert "quasi-static: 3 electrical states" in qs.summary["layout"]
+    assert "id" not in qs.model.assembly.by_name["powertrain"].states
+
+
+def test_the_dc_machine_has_no_quasi_static_level():
+    from evcosim.errors import ConfigError
+    with pytest.raises(ConfigError, match="not available for the DC machine") as e:
+        simulate("full-throttle", ["powertrain.electrical=quasi-static"])
+    assert e.value.key == "powertrain.electrical"

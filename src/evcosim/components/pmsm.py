@@ -247,6 +247,37 @@ def outputs_derivatives(t, x, u, p, v, dx):
     derivatives(t, x, u, p, dx)
 
 
+# -- the quasi-static machine: ideal current tracking -------------------------------------
+IDEAL_INPUTS = ("id_ref", "iq_ref", "wm")
+IDEAL_ENERGY = (("stator copper loss", "state", "E_cu", 1),)
+
+
+@njit(cache=True)
+def ideal_derivatives(t, x, u, p, dx):
+    dx[0] = 1.5 * p[P_RS] * (u[0] * u[0] + u[1] * u[1])
+
+
+@njit(cache=True)
+def ideal_outputs(t, x, u, p, v):
+    v[0] = torque(p, u[0], u[1])
+    v[1] = u[0]
+    v[2] = u[1]
+    v[3] = 0.0
+
+
+def build_ideal(m: dict, *, name: str = "motor") -> Subsystem:
+    """The machine at its currents' steady state (``powertrain.electrical =
+    "quasi-static"``): the currents are the references (ideal current tracking), the
+    inductances' di/dt terms and so the magnetic energy drop out (``E_mag`` is 0),
+    and the stator takes the steady-state voltages the controller commands. States
+    ``E_cu`` [J] only; inputs ``id_ref``, ``iq_ref`` [A], ``wm`` [rad/s]."""
+    return Subsystem(
+        name=name, states=("E_cu",), inputs=IDEAL_INPUTS, outputs=OUTPUTS,
+        units=dict(UNITS, id_ref="A", iq_ref="A"), params=machine_params(m), x0=np.zeros(1),
+        derivatives=ideal_derivatives, outputs_fn=ideal_outputs, feedthrough=("id_ref", "iq_ref"),
+        quadrature=("E_cu",), atol=np.ones(1), meta=dict(energy=IDEAL_ENERGY))
+
+
 def build(m: dict, *, name: str = "motor") -> Subsystem:
     """The machine as a subsystem from the resolved ``[pmsm]`` section."""
     return Subsystem(

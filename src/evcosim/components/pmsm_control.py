@@ -52,6 +52,7 @@ from numba import njit
 from ..params import Param, Schema
 from ..subsystem import Subsystem
 from .controllers import smoothstep
+from .transmission import axle_torque
 from .pmsm import (N_MACHINE, P_IMAX, P_LAM, P_LD, P_LQ, P_PP, P_RS, current_for_torque, machine_params,
                    max_torque)
 
@@ -174,6 +175,50 @@ def derivatives(t, x, u, p, dx):
 def outputs_derivatives(t, x, u, p, v, dx):
     limited = _control(x, u, p, v)
     _rates(x, u, p, v[2], v[3], limited, dx)
+
+
+# -- quasi-static: the references' steady-state voltages, no current control ------------
+IDEAL_INPUTS = ("gas", "brake", "omega_axle", "wm", "U_batt")
+
+
+@njit(cache=True)
+def _ideal(x, u, p, v):
+    # the dynamic controller's laws with the currents at their references; the
+    # regeneration achieved is the one commanded, so front friction tops up from T_ref
+    uu = np.zeros(8)
+    uu[0], uu[1], uu[2], uu[3], uu[7] = u[0], u[1], u[2], u[3], u[4]
+    xx = np.zeros(3)
+    xx[0] = x[0]
+    _control(xx, uu, p, v)
+    i_d, i_q, T_ref = v[2], v[3], v[4]
+    we = p[P_PP] * u[3]
+    v[0] = p[P_RS] * i_d - we * p[P_LQ] * i_q
+    v[1] = p[P_RS] * i_q + we * (p[P_LD] * i_d + p[P_LAM])
+    if u[1] > 0.0:
+        T_axle = axle_torque(T_ref, u[3], p[C_IG], p[C_ETA])
+        v[5] = max(u[1] * p[C_TBMAX] * p[C_FRONT] - max(-T_axle, 0.0), 0.0)
+
+
+@njit(cache=True)
+def ideal_outputs(t, x, u, p, v):
+    _ideal(x, u, p, v)
+
+
+@njit(cache=True)
+def ideal_derivatives(t, x, u, p, dx):
+    dx[0] = (u[4] - x[0]) / p[C_TAU]
+
+
+def build_ideal(ct: dict, m: dict, tr: dict, *, wheel_radius: float, U0: float,
+                name: str = "controller") -> Subsystem:
+    """The controllers of the quasi-static drive: torque command and current
+    references as :func:`build`'s; the stator voltages are the references' steady
+    state, v_d = R_s i_d - w_e L_q i_q, v_q = R_s i_q + w_e (L_d i_d + lambda_pm)
+    (ideal current tracking, no PI states). State ``U_meas`` only."""
+    full = build(ct, m, tr, wheel_radius=wheel_radius, U0=U0, name=name)
+    return Subsystem(name=name, states=("U_meas",), inputs=IDEAL_INPUTS, outputs=OUTPUTS, units=UNITS,
+                     params=full.params, x0=full.x0[:1], derivatives=ideal_derivatives, outputs_fn=ideal_outputs,
+                     feedthrough=IDEAL_INPUTS[:4], atol=full.atol[:1])
 
 
 def build(ct: dict, m: dict, tr: dict, *, wheel_radius: float, U0: float, name: str = "controller") -> Subsystem:

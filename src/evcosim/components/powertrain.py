@@ -67,6 +67,12 @@ class Drive:
 
 
 def _dc_drive(cfg: dict, wheel_radius: float):
+    if cfg["powertrain"]["electrical"] != "dynamic":
+        from ..errors import ConfigError
+        raise ConfigError(f"{cfg['powertrain']['electrical']!r} is not available for the DC machine (its "
+                          "chopper's duty sets a voltage, so its steady currents are not a closed-form "
+                          "function of the bus voltage)", key="powertrain.electrical",
+                          allowed="'dynamic' with motor = 'dc'; 'quasi-static' with motor = 'pmsm'")
     m, c, tr, ct = cfg["motor"], cfg["converter"], cfg["transmission"], cfg["controller"]
     members = [chopper.build(c), dc_motor.build(m),
                controllers.build(ct, m, tr, wheel_radius=wheel_radius)]
@@ -88,19 +94,22 @@ def _pmsm_drive(cfg: dict, wheel_radius: float):
     m, tr = cfg["pmsm"], cfg["transmission"]
     bp = battery.pack_values(cfg["battery"])
     U0 = float(np.interp(cfg["battery"]["soc0"], bp["ocv_soc"], bp["ocv_V"])) - cfg["battery"]["U0_0_V"]
-    members = [inverter.build(cfg["inverter"]), pmsm.build(m),
-               pmsm_control.build(cfg["pmsm_control"], m, tr, wheel_radius=wheel_radius, U0=U0)]
+    quasi_static = cfg["powertrain"]["electrical"] == "quasi-static"
+    control = pmsm_control.build_ideal if quasi_static else pmsm_control.build
+    members = [inverter.build(cfg["inverter"]), (pmsm.build_ideal if quasi_static else pmsm.build)(m),
+               control(cfg["pmsm_control"], m, tr, wheel_radius=wheel_radius, U0=U0)]
+    currents = ([("controller.id_ref", "motor.id_ref"), ("controller.iq_ref", "motor.iq_ref")] if quasi_static
+                else [("motor.id", "controller.id"), ("motor.iq", "controller.iq"), ("gear.T_axle", "controller.T_axle"),
+                      ("bus.inverter_V1", "motor.vd"), ("bus.inverter_V2", "motor.vq")])
     conns = [("powertrain.gas", "controller.gas"), ("powertrain.brake", "controller.brake"),
-             ("powertrain.omega_axle", "controller.omega_axle"), ("gear.wm", "controller.wm"),
-             ("motor.id", "controller.id"), ("motor.iq", "controller.iq"), ("gear.T_axle", "controller.T_axle"),
+             ("powertrain.omega_axle", "controller.omega_axle"), ("gear.wm", "controller.wm"), *currents,
              ("bus.U_batt", "controller.U_batt"),
              ("controller.vd", "inverter.vd"), ("controller.vq", "inverter.vq"), ("motor.id", "inverter.id"),
              ("motor.iq", "inverter.iq"), ("controller.U_meas", "inverter.U_meas"),
              *((f"inverter.{n}", f"bus.inverter_{n}") for n in chopper.OUTPUTS),
-             ("bus.inverter_V1", "motor.vd"), ("bus.inverter_V2", "motor.vq"), ("gear.wm", "motor.wm"),
-             ("motor.Tm", "gear.Tm")]
+             ("gear.wm", "motor.wm"), ("motor.Tm", "gear.Tm")]
     outputs = dict(T_brake_front="controller.T_brake_front", T_brake_rear="controller.T_brake_rear",
-                   Tm="motor.Tm", P_conv_loss="inverter.P_loss", E_mag="motor.E_mag", vd="bus.inverter_V1",
+                   Tm="motor.Tm", id="motor.id", iq="motor.iq", P_conv_loss="inverter.P_loss", E_mag="motor.E_mag", vd="bus.inverter_V1",
                    vq="bus.inverter_V2", id_ref="controller.id_ref", iq_ref="controller.iq_ref",
                    T_ref="controller.T_ref", U_meas="controller.U_meas")
     return members, conns, outputs, ("inverter",)
@@ -118,6 +127,9 @@ MOTORS = {
 SCHEMA = Schema("powertrain", [
     Param("motor", "dc", "-", "motor type and its converter and controllers", kind="str",
           choices=lambda: tuple(MOTORS)),
+    Param("electrical", "dynamic", "-", "the machine's currents: their transients (dynamic), or at their "
+          "steady state for the commanded torque (quasi-static: no stiff current states)", kind="str",
+          choices=("dynamic", "quasi-static")),
 ], doc="the powertrain's layout")
 
 SCHEMAS = (SCHEMA, battery.SCHEMA, transmission.SCHEMA)
@@ -148,11 +160,12 @@ def build(cfg: dict, *, wheel_radius: float, name: str = "powertrain") -> Subsys
     asm = Assembly(members, conns, name=name, inputs=INPUTS)
     bp = battery.pack_values(b)
     sub = asm.as_subsystem(outputs, meta=dict(motor=cfg["powertrain"]["motor"],
+                                              electrical=cfg["powertrain"]["electrical"],
         pack_R0_ohm=bp["R0"], pack_R1_ohm=bp["R1"], pack_C_F=bp["C"], pack_Q_Ah=bp["Q0_Ah"],
         pack_U_nominal_V=bp["U_nominal"], pack_energy_kWh=bp["Q0_Ah"] * bp["U_nominal"] / 1000.0,
         motor_J_kgm2=rotor_inertia(cfg), ratio=tr["ratio"], efficiency=tr["efficiency"]))
     n_e = len(sub.quadrature)
-    sub.meta["layout"] = (f"{sub.n_x - n_e} electrical states ({', '.join(s for s in sub.states if s not in sub.quadrature)})"
+    sub.meta["layout"] = (f"{cfg['powertrain']['electrical']}: {sub.n_x - n_e} electrical states ({', '.join(s for s in sub.states if s not in sub.quadrature)})"
                           f" and {n_e} energy integrals, from {len(members)} components "
                           f"({', '.join(s.name for s in members)})")
     return sub

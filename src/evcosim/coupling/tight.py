@@ -205,7 +205,9 @@ class Assembly:
                     pending[s.name] = [o for o in pending[s.name] if o not in ready]
                     progress = True
             if not progress:
-                raise loop
+                stuck = ", ".join(f"{n}.{o}" for n, outs in pending.items() for o in outs)
+                raise ModelError(f"{loop}; output by output the loop remains: none of {stuck} can be "
+                                 "computed before the others")
         return calls
 
     def _known(self, sub: str, inp: str, final: set) -> bool:
