@@ -35,7 +35,7 @@ CASES = {
     "adaptive defect": ['coupling.adaptive="defect"', "coupling.macro_step_s=0.001", "coupling.rtol=1e-4"],
     "adaptive richardson": ['coupling.adaptive="richardson"', "coupling.order=1", "coupling.H_max_s=0.2",
                             "coupling.macro_step_s=0.001", "coupling.rtol=1e-5", "coupling.atol=0.01"],
-    "adaptive from a 1 s step": ['coupling.adaptive="defect"', "coupling.macro_step_s=1.0", "coupling.rtol=3e-6"],
+    "adaptive from a 1 s step": ['coupling.adaptive="defect"', "coupling.macro_step_s=1.0", "coupling.rtol=3e-8"],
     "adaptive, at the lower limit": ['coupling.adaptive="defect"', "coupling.H_min_s=0.05",
                                      "coupling.macro_step_s=0.1", "coupling.rtol=1e-9"],
 }
