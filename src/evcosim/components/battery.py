@@ -145,7 +145,7 @@ def _uoc(x, p):
     return open_circuit_voltage(x[1], p[N_HEAD:N_HEAD + n], p[N_HEAD + n:N_HEAD + 2 * n])
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def derivatives(t, x, u, p, dx):
     I, U0 = u[0], x[0]
     dx[0] = rc_rate(I, U0, p[P_R1], p[P_C])
@@ -159,7 +159,7 @@ def derivatives(t, x, u, p, dx):
         dx[6] = max(-P, 0.0)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def outputs(t, x, u, p, v):
     uoc = _uoc(x, p)
     v[0] = uoc - x[0]
@@ -172,13 +172,13 @@ def outputs(t, x, u, p, v):
     v[7] = p[P_R0] * u[0] * u[0] + x[0] * x[0] / p[P_R1]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def outputs_derivatives(t, x, u, p, v, dx):
     outputs(t, x, u, p, v)
     derivatives(t, x, u, p, dx)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def events(t, x, u, p, g):
     # the margin keeps a run that starts exactly at a limit (SOC 1.0) from
     # starting on a root; it stops at most 1e-9 beyond the limit

@@ -117,7 +117,7 @@ def _evaluate(u, p):
     return solve(u[0], u[1], w, 2 * n, P_loss)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def outputs(t, x, u, p, v):
     U, I, disc = _evaluate(u, p)
     v[0] = U
@@ -133,7 +133,7 @@ def outputs(t, x, u, p, v):
         v[7 + 4 * q] = d2
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def derivatives(t, x, u, p, dx):
     U, I, disc = _evaluate(u, p)
     P = U * I
@@ -141,7 +141,7 @@ def derivatives(t, x, u, p, dx):
     dx[1] = max(-P, 0.0)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def outputs_derivatives(t, x, u, p, v, dx):
     outputs(t, x, u, p, v)
     P = v[2]
@@ -149,7 +149,7 @@ def outputs_derivatives(t, x, u, p, v, dx):
     dx[1] = max(-P, 0.0)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def events(t, x, u, p, g):
     U, I, disc = _evaluate(u, p)
     g[0] = disc / max(u[2] * u[2], 1.0)

@@ -62,12 +62,12 @@ UNITS = dict(E_conv="J", c_a="V", d_a="-", lo_a="-", hi_a="-", c_f="V", d_f="-",
 ENERGY = (("converter loss", "state", "E_conv", 1),)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def derivatives(t, x, u, p, dx):
     dx[0] = conduction_loss(u[8], p[0], p[1])
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def outputs(t, x, u, p, v):
     for i in range(4):
         v[i] = u[i]
@@ -77,7 +77,7 @@ def outputs(t, x, u, p, v):
     v[10] = conduction_loss(u[8], p[0], p[1])
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def outputs_derivatives(t, x, u, p, v, dx):
     outputs(t, x, u, p, v)
     derivatives(t, x, u, p, dx)

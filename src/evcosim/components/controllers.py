@@ -171,12 +171,12 @@ UNITS = dict(gas="-", brake="-", omega_axle="rad/s", wm="rad/s", Ui="V", If="A",
  P_LF, P_IF0, P_IG, P_ETA) = range(16)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def derivatives(t, x, u, p, dx):
     pass
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def outputs(t, x, u, p, v):
     gas, brake, w_axle, wm, Ui, If, T_axle = u[0], u[1], u[2], u[3], u[4], u[5], u[6]
     v_car = abs(w_axle) * p[P_R_WHEEL]

@@ -97,7 +97,7 @@ ENERGY = (
 (P_RA, P_LA, P_RF, P_LF, P_LM) = range(5)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def derivatives(t, x, u, p, dx):
     Ia, If = x[0], x[1]
     dx[0] = armature_rate(u[0], Ia, back_emf(p[P_LM], If, u[2]), p[P_RA], p[P_LA])
@@ -106,7 +106,7 @@ def derivatives(t, x, u, p, dx):
     dx[3] = p[P_RF] * If * If
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def outputs(t, x, u, p, v):
     Ia, If = x[0], x[1]
     v[0] = torque(p[P_LM], If, Ia)
@@ -116,7 +116,7 @@ def outputs(t, x, u, p, v):
     v[4] = 0.5 * (p[P_LA] * Ia * Ia + p[P_LF] * If * If)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def outputs_derivatives(t, x, u, p, v, dx):
     outputs(t, x, u, p, v)
     derivatives(t, x, u, p, dx)

@@ -63,7 +63,7 @@ ENERGY = (("inverter loss", "state", "E_inv", 1),)
 NO_LIMIT = 1e9   # duty range the bus never reaches: the controller limits the voltage vector
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def loss(p, vd, vq, i_d, i_q, U):
     """Inverter loss [W] (``p`` the packed SCHEMA values in order)."""
     I = math.sqrt(i_d * i_d + i_q * i_q)
@@ -79,19 +79,19 @@ def loss(p, vd, vq, i_d, i_q, U):
     return 6.0 * (pt + pd + ps)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def derivatives(t, x, u, p, dx):
     dx[0] = loss(p, u[0], u[1], u[2], u[3], u[4])
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def outputs(t, x, u, p, v):
     v[0], v[1], v[2], v[3], v[4] = u[0], 0.0, -NO_LIMIT, NO_LIMIT, 1.5 * u[2]
     v[5], v[6], v[7], v[8], v[9] = u[1], 0.0, -NO_LIMIT, NO_LIMIT, 1.5 * u[3]
     v[10] = loss(p, u[0], u[1], u[2], u[3], u[4])
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def outputs_derivatives(t, x, u, p, v, dx):
     outputs(t, x, u, p, v)
     dx[0] = v[10]

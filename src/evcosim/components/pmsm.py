@@ -223,7 +223,7 @@ def current_for_torque(q, T, psi):
 
 
 # -- the subsystem -----------------------------------------------------------------------
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def derivatives(t, x, u, p, dx):
     i_d, i_q = x[0], x[1]
     we = p[P_PP] * u[2]
@@ -232,7 +232,7 @@ def derivatives(t, x, u, p, dx):
     dx[2] = 1.5 * p[P_RS] * (i_d * i_d + i_q * i_q)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def outputs(t, x, u, p, v):
     i_d, i_q = x[0], x[1]
     v[0] = torque(p, i_d, i_q)
@@ -241,7 +241,7 @@ def outputs(t, x, u, p, v):
     v[3] = 0.75 * (p[P_LD] * i_d * i_d + p[P_LQ] * i_q * i_q)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def outputs_derivatives(t, x, u, p, v, dx):
     outputs(t, x, u, p, v)
     derivatives(t, x, u, p, dx)
@@ -252,12 +252,12 @@ IDEAL_INPUTS = ("id_ref", "iq_ref", "wm")
 IDEAL_ENERGY = (("stator copper loss", "state", "E_cu", 1),)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def ideal_derivatives(t, x, u, p, dx):
     dx[0] = 1.5 * p[P_RS] * (u[0] * u[0] + u[1] * u[1])
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def ideal_outputs(t, x, u, p, v):
     v[0] = torque(p, u[0], u[1])
     v[1] = u[0]

@@ -82,7 +82,10 @@ K_T = N_P + 1
 K_X = K_T + 1
 K_U = K_X + 3
 K_REF = K_U + 7
-N_CACHE = K_REF + 3 - N_P
+K_V = K_REF + 3       # scratch: outputs (8), inputs (8) and states (3) of a recomputation
+K_UU = K_V + 8
+K_XX = K_UU + 8
+N_CACHE = K_XX + 3 - N_P
 SQRT3 = math.sqrt(3.0)
 
 
@@ -101,7 +104,7 @@ def envelope(q, wm, U):
     return T, psi
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _control(x, u, p, v):
     """Outputs into v; returns whether the voltage command was limited."""
     gas, brake, w_axle, wm, i_d, i_q, T_axle = u[0], u[1], u[2], u[3], u[4], u[5], u[6]
@@ -135,7 +138,7 @@ def _control(x, u, p, v):
     return limited
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _rates(x, u, p, id_ref, iq_ref, limited, dx):
     dx[0] = (u[7] - x[0]) / p[C_TAU]
     if limited:
@@ -146,7 +149,7 @@ def _rates(x, u, p, id_ref, iq_ref, limited, dx):
         dx[2] = iq_ref - u[5]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def outputs(t, x, u, p, v):
     limited = _control(x, u, p, v)
     p[N_P] = 1.0
@@ -158,20 +161,19 @@ def outputs(t, x, u, p, v):
     p[K_REF], p[K_REF + 1], p[K_REF + 2] = v[2], v[3], 1.0 if limited else 0.0
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def derivatives(t, x, u, p, dx):
     same = p[N_P] == 1.0 and p[K_T] == t
     for i in range(3):
         same = same and p[K_X + i] == x[i]
     for i in range(7):
         same = same and p[K_U + i] == u[i]
-    if not same:
-        v = np.empty(8)
-        outputs(t, x, u, p, v)
+    if not same:   # no allocation: the composed powertrain is compiled without reference counting
+        outputs(t, x, u, p, p[K_V:K_V + 8])
     _rates(x, u, p, p[K_REF], p[K_REF + 1], p[K_REF + 2] != 0.0, dx)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def outputs_derivatives(t, x, u, p, v, dx):
     limited = _control(x, u, p, v)
     _rates(x, u, p, v[2], v[3], limited, dx)
@@ -181,14 +183,15 @@ def outputs_derivatives(t, x, u, p, v, dx):
 IDEAL_INPUTS = ("gas", "brake", "omega_axle", "wm", "U_batt")
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _ideal(x, u, p, v):
     # the dynamic controller's laws with the currents at their references; the
     # regeneration achieved is the one commanded, so front friction tops up from T_ref
-    uu = np.zeros(8)
+    uu = p[K_UU:K_UU + 8]
     uu[0], uu[1], uu[2], uu[3], uu[7] = u[0], u[1], u[2], u[3], u[4]
-    xx = np.zeros(3)
-    xx[0] = x[0]
+    uu[4] = uu[5] = uu[6] = 0.0
+    xx = p[K_XX:K_XX + 3]
+    xx[0], xx[1], xx[2] = x[0], 0.0, 0.0
     _control(xx, uu, p, v)
     i_d, i_q, T_ref = v[2], v[3], v[4]
     we = p[P_PP] * u[3]
@@ -199,12 +202,12 @@ def _ideal(x, u, p, v):
         v[5] = max(u[1] * p[C_TBMAX] * p[C_FRONT] - max(-T_axle, 0.0), 0.0)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def ideal_outputs(t, x, u, p, v):
     _ideal(x, u, p, v)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def ideal_derivatives(t, x, u, p, dx):
     dx[0] = (u[4] - x[0]) / p[C_TAU]
 

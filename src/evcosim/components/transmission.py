@@ -57,7 +57,7 @@ ENERGY = (
     ("transmission loss", "state", "E_trans", 1),
     ("bond: axle work delivered", "state", "E_axle_out", 1),
 )
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def derivatives(t, x, u, p, dx):
     Tm, w = u[0], u[1]
     wm = p[0] * w
@@ -66,7 +66,7 @@ def derivatives(t, x, u, p, dx):
     dx[1] = T * w
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def outputs(t, x, u, p, v):
     Tm = u[0]
     wm = p[0] * u[1]
@@ -76,7 +76,7 @@ def outputs(t, x, u, p, v):
     v[3] = Tm * wm
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def outputs_derivatives(t, x, u, p, v, dx):
     outputs(t, x, u, p, v)
     derivatives(t, x, u, p, dx)

@@ -331,11 +331,13 @@ class Assembly:
         idx = {s.name: k for k, s in enumerate(self.subsystems)}
         expose = [f"    v[{i}] = v{idx[m]}[{pos}]" for i, (m, pos) in enumerate(exposed)]
         L = self._imports()
-        L += ["", "@njit(cache=True)", "def derivatives(t, y, u, p, dy):"] + self._body(True, None)
-        L += ["", "@njit(cache=True)", "def outputs(t, y, u, p, v):"] + self._body(False, None) + expose
-        L += ["", "@njit(cache=True)", "def outputs_derivatives(t, y, u, p, v, dy):"] + \
-            self._body(True, None) + expose
-        L += ["", "@njit(cache=True)", "def events(t, y, u, p, g):"] + self._events_body()
+        # inlined where they are called, like the members into them: the views of y and
+        # p then stay inside one function, and numba drops their reference counting
+        jit = '@njit(cache=True, _nrt=False)'
+        L += ["", jit, "def derivatives(t, y, u, p, dy):"] + self._body(True, None)
+        L += ["", jit, "def outputs(t, y, u, p, v):"] + self._body(False, None) + expose
+        L += ["", jit, "def outputs_derivatives(t, y, u, p, v, dy):"] + self._body(True, None) + expose
+        L += ["", jit, "def events(t, y, u, p, g):"] + self._events_body()
         return "\n".join(L + [""])
 
     def as_subsystem(self, outputs: dict[str, str], *, units: dict | None = None, meta: dict | None = None,
