@@ -155,17 +155,32 @@ def circle_ellipse(q, Is, psi):
 
 @njit(cache=True)
 def mtpa_current(q, T):
-    """Current magnitude [A] for the torque T >= 0 along MTPA (bisection; the torque
-    rises monotonically with the current there)."""
+    """Current magnitude [A] for the torque T >= 0 along MTPA, where the torque rises
+    monotonically with the current (Illinois regula falsi in a bracket: a few
+    iterations to 1e-13)."""
     lo, hi = 0.0, 1.0
     while _mtpa_torque(q, hi) < T and hi < 1e7:
-        hi *= 2.0
-    for _ in range(60):
-        mid = 0.5 * (lo + hi)
-        if _mtpa_torque(q, mid) < T:
-            lo = mid
+        lo, hi = hi, 2.0 * hi
+    fa, fb = _mtpa_torque(q, lo) - T, _mtpa_torque(q, hi) - T
+    side, c_prev = 0, -1.0
+    for _ in range(100):
+        if fb == fa:
+            break
+        c = (lo * fb - hi * fa) / (fb - fa)
+        fc = _mtpa_torque(q, c) - T
+        if fc == 0.0 or abs(c - c_prev) <= 1e-13 * max(c, 1.0):
+            return c
+        c_prev = c
+        if fc > 0.0:
+            hi, fb = c, fc
+            if side == -1:
+                fa *= 0.5
+            side = -1
         else:
-            hi = mid
+            lo, fa = c, fc
+            if side == 1:
+                fb *= 0.5
+            side = 1
     return hi
 
 
@@ -199,7 +214,7 @@ def max_torque(q, psi):
 def current_for_torque(q, T, psi):
     """(i_d, i_q) for the torque |T| <= :func:`max_torque` at the flux limit ``psi``:
     MTPA where its flux fits, else the point of the constant-torque curve on the flux
-    limit (bisection in i_d between the MTPA point and the envelope's); i_q takes T's
+    limit (regula falsi in i_d between the MTPA point and the envelope's); i_q takes T's
     sign. At T = 0 above the speed where the magnets' flux alone exceeds the limit
     this is the current i_d = (psi - lambda_pm) / L_d that holds the voltage."""
     s = 1.0 if T >= 0.0 else -1.0
@@ -209,17 +224,42 @@ def current_for_torque(q, T, psi):
     i_d, i_q = mtpa(q, mtpa_current(q, T))
     if flux(q, i_d, i_q) <= psi:
         return i_d, s * i_q
-    k = 1.5 * q[P_PP]
     tm, lo, _ = max_torque(q, psi)
     hi = i_d   # flux too large here, within the limit at the envelope's i_d (lo)
-    for _ in range(60):
-        mid = 0.5 * (lo + hi)
-        iq_m = T / (k * (q[P_LAM] + (q[P_LD] - q[P_LQ]) * mid))
-        if flux(q, mid, iq_m) > psi:
-            hi = mid
+    # Illinois regula falsi on the flux along the constant-torque curve; the
+    # feasible end (flux within the limit) is returned
+    fa, fb = _flux_at(q, T, lo) - psi, _flux_at(q, T, hi) - psi
+    side, c_prev = 0, 1e300
+    for _ in range(100):
+        if fb == fa:
+            break
+        c = (lo * fb - hi * fa) / (fb - fa)
+        fc = _flux_at(q, T, c) - psi
+        if fc <= 0.0:
+            lo, fa = c, fc
+            if side == 1:
+                fb *= 0.5
+            side = 1
         else:
-            lo = mid
-    return lo, s * T / (k * (q[P_LAM] + (q[P_LD] - q[P_LQ]) * lo))
+            hi, fb = c, fc
+            if side == -1:
+                fa *= 0.5
+            side = -1
+        if fc == 0.0 or abs(c - c_prev) <= 1e-13 * max(abs(c), 1.0):
+            break
+        c_prev = c
+    return lo, s * _iq_at(q, T, lo)
+
+
+@njit(cache=True, inline="always")
+def _iq_at(q, T, i_d):
+    """i_q giving the torque T at i_d."""
+    return T / (1.5 * q[P_PP] * (q[P_LAM] + (q[P_LD] - q[P_LQ]) * i_d))
+
+
+@njit(cache=True, inline="always")
+def _flux_at(q, T, i_d):
+    return flux(q, i_d, _iq_at(q, T, i_d))
 
 
 # -- the subsystem -----------------------------------------------------------------------
