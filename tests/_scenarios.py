@@ -13,10 +13,8 @@ def general_scenarios() -> list:
     """The built-in scenarios other than the car's manoeuvres."""
     return [n for n in built_in_names() if n not in CAR_MANOEUVRES]
 
-#: runs of one component on its own (``scenario.component``): no vehicle, no weak coupling
-COMPONENT_RUNS = ("battery-profile",)
-
-
 def vehicle_scenarios() -> list:
-    """The general scenarios that drive a vehicle (not a component on its own)."""
-    return [n for n in general_scenarios() if n not in COMPONENT_RUNS]
+    """The general scenarios that drive a vehicle, not a component on its own
+    (``scenario.component``: no vehicle, no weak coupling)."""
+    from evcosim.scenarios.loader import load_scenario
+    return [n for n in general_scenarios() if not load_scenario(n).raw["scenario"].get("component")]
