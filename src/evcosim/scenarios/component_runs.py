@@ -71,8 +71,10 @@ def _rows(cfg, sc) -> np.ndarray:
     src, line = sc.locate(key)
     if cfg["file"]:
         if cfg["current"]:
-            raise ConfigError("give either rows or a file, not both", key="profile.file", source=src, line=line,
-                              allowed="current rows, or file")
+            where = sc.locate("profile.file")
+            raise ConfigError("give either rows (profile.current) or a file, not both", key="profile.file",
+                              source=where[0], line=where[1],
+                              allowed="a file with profile.current = [] (--set \"profile.current=[]\"), or rows")
         return _read_csv(cfg["file"], sc)
     rows = cfg["current"]
     if len(rows) < 2:
