@@ -47,23 +47,30 @@ PROFILE = Schema("profile", [
 
 
 @njit(cache=True)
-def _profile_outputs(t, x, u, p, v):
+def _imposed_outputs(t, x, u, p, v):
     v[0] = table_value(p, t, 0)
 
 
 @njit(cache=True)
-def _profile_derivatives(t, x, u, p, dx):
+def _imposed_derivatives(t, x, u, p, dx):
     dx[0] = u[0] * table_value(p, t, 0)
+
+
+def imposed(name: str, t, values, flow: str, effort: str, work: str, units: dict, energy: tuple) -> Subsystem:
+    """A source imposing the tabulated ``flow`` (its output) on what it feeds and
+    taking back the ``effort`` (its input), with the integral ``work`` of their
+    product as its state: a current profile on the pack, a dynamometer on the axle."""
+    return Subsystem(name=name, states=(work,), inputs=(effort,), outputs=(flow,), units=units,
+                     params=pack_table(t, values), x0=np.zeros(1), derivatives=_imposed_derivatives,
+                     outputs_fn=_imposed_outputs, quadrature=(work,), atol=np.ones(1), meta=dict(energy=energy))
 
 
 def profile_source(t: np.ndarray, current: np.ndarray, name: str = "profile") -> Subsystem:
     """The current profile as a subsystem: output ``I`` [A], input the terminal
     voltage ``U`` [V], state the terminal energy delivered ``E_out`` [J]."""
-    return Subsystem(name=name, states=("E_out",), inputs=("U",), outputs=("I",),
-                     units=dict(E_out="J", U="V", I="A"), params=pack_table(t, current), x0=np.zeros(1),
-                     derivatives=_profile_derivatives, outputs_fn=_profile_outputs, quadrature=("E_out",),
-                     atol=np.ones(1), meta=dict(energy=(("bond: energy received at the terminals", "state", "E_out", -1),
-                                       ("energy taken by the imposed current", "state", "E_out", 1))))
+    return imposed(name, t, current, "I", "U", "E_out", dict(E_out="J", U="V", I="A"),
+                   (("bond: energy received at the terminals", "state", "E_out", -1),
+                    ("energy taken by the imposed current", "state", "E_out", 1)))
 
 
 def _rows(cfg, sc) -> np.ndarray:
@@ -165,25 +172,13 @@ MAP = Schema("map", [
 SPEED_RAMP_S = 0.2   # the dynamometer's change from one speed to the next
 
 
-@njit(cache=True)
-def _dyno_outputs(t, x, u, p, v):
-    v[0] = table_value(p, t, 0)
-
-
-@njit(cache=True)
-def _dyno_derivatives(t, x, u, p, dx):
-    dx[0] = u[0] * table_value(p, t, 0)
-
-
 def dynamometer(t: np.ndarray, omega: np.ndarray, name: str = "dyno") -> Subsystem:
     """A dynamometer holding the axle speed ``omega_axle`` [rad/s] to a table in time,
     absorbing the axle torque ``T_axle`` [N m]; state its work ``E_dyno`` [J]."""
-    return Subsystem(name=name, states=("E_dyno",), inputs=("T_axle",), outputs=("omega_axle",),
-                     units=dict(E_dyno="J", T_axle="N m", omega_axle="rad/s"), params=pack_table(t, omega),
-                     x0=np.zeros(1), derivatives=_dyno_derivatives, outputs_fn=_dyno_outputs,
-                     quadrature=("E_dyno",), atol=np.ones(1),
-                     meta=dict(energy=(("bond: axle work received", "state", "E_dyno", -1),
-                                       ("work absorbed by the dynamometer", "state", "E_dyno", 1))))
+    return imposed(name, t, omega, "omega_axle", "T_axle", "E_dyno",
+                   dict(E_dyno="J", T_axle="N m", omega_axle="rad/s"),
+                   (("bond: axle work received", "state", "E_dyno", -1),
+                    ("work absorbed by the dynamometer", "state", "E_dyno", 1)))
 
 
 def sweep(n_max_rpm: float, n_speeds: int, ramp_s: float, ratio: float):
