@@ -73,6 +73,7 @@ class Assembly:
         self.inputs = tuple(inputs)   # the assembly's own inputs ("name.input" as a source)
         self.subsystems = list(subsystems)
         self.by_name = {s.name: s for s in subsystems}
+        self._index = {s.name: k for k, s in enumerate(subsystems)}   # member -> position
         self.connections = [c if isinstance(c, Connection) else Connection(*c) for c in connections]
         self._wire()
         self._layout()
@@ -232,7 +233,7 @@ class Assembly:
     def _gather(self, s: Subsystem, only=None) -> list[str]:
         """Source copying ``s``'s inputs (those in ``only``; all if None) from the
         outputs, or the assembly's own inputs ``u``, they are connected to."""
-        idx = {m.name: k for k, m in enumerate(self.subsystems)}
+        idx = self._index
         out = []
         k = idx[s.name]
         for j, i in enumerate(s.inputs):
@@ -247,7 +248,7 @@ class Assembly:
         member's outputs in the order of :meth:`_schedule`, their derivatives last;
         a member whose last call has every input known and that offers a combined
         function computes both at once."""
-        idx = {s.name: k for k, s in enumerate(self.subsystems)}
+        idx = self._index
         B = []
         for s in self.subsystems:
             k = idx[s.name]
@@ -290,7 +291,7 @@ class Assembly:
         return B
 
     def _events_body(self) -> list[str]:
-        idx = {s.name: k for k, s in enumerate(self.subsystems)}
+        idx = self._index
         B = self._body(False, None)
         for s in self.subsystems:
             if s.name in self.e_slices:
@@ -318,7 +319,7 @@ class Assembly:
                 a, b = self.v_slices[s_.name]
                 va, _ = self.v_scratch[s_.name]
                 L.append(f"        out[i, {a}:{b}] = p[{va}:{va + s_.n_v}]")
-        L += self._projection_source({m.name: k for k, m in enumerate(self.subsystems)})
+        L += self._projection_source(self._index)
         L.append("")
         return "\n".join(L)
 
@@ -328,7 +329,7 @@ class Assembly:
         :class:`~evcosim.subsystem.Subsystem` signature over the members' stacked
         states, the assembly's inputs ``u`` and its packed parameters; ``exposed``
         lists the (member, output index) of each of its outputs."""
-        idx = {s.name: k for k, s in enumerate(self.subsystems)}
+        idx = self._index
         expose = [f"    v[{i}] = v{idx[m]}[{pos}]" for i, (m, pos) in enumerate(exposed)]
         L = self._imports()
         # inlined where they are called, like the members into them: the views of y and
