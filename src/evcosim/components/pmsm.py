@@ -61,6 +61,7 @@ import math
 import numpy as np
 from numba import njit
 
+from ..errors import ConfigError
 from ..params import Param, Schema
 from ..subsystem import Subsystem
 
@@ -89,7 +90,6 @@ N_MACHINE = 6
 def machine_params(m: dict) -> np.ndarray:
     """The packed machine constants (Rs, Ld, Lq, lambda_pm, p, I_max) the laws read."""
     if m["Lq_H"] <= m["Ld_H"]:
-        from ..errors import ConfigError
         raise ConfigError(f"Lq_H = {m['Lq_H']:g} H is not above Ld_H = {m['Ld_H']:g} H", key="pmsm.Lq_H",
                           allowed="Lq_H > Ld_H (an interior PM machine: its MTPA and MTPV laws need saliency)")
     return np.array([m["Rs_ohm"], m["Ld_H"], m["Lq_H"], m["lambda_pm_Wb"], float(m["pole_pairs"]),

@@ -42,6 +42,7 @@ from typing import Callable
 import numpy as np
 
 from ..coupling.tight import Assembly
+from ..errors import ConfigError
 from ..params import Param, Schema
 from ..subsystem import Subsystem
 from . import battery, bus, chopper, controllers, dc_motor, inverter, pmsm, pmsm_control, transmission
@@ -68,7 +69,6 @@ class Drive:
 
 def _dc_drive(cfg: dict, wheel_radius: float):
     if cfg["powertrain"]["electrical"] != "dynamic":
-        from ..errors import ConfigError
         raise ConfigError(f"{cfg['powertrain']['electrical']!r} is not available for the DC machine (its "
                           "chopper's duty sets a voltage, so its steady currents are not a closed-form "
                           "function of the bus voltage)", key="powertrain.electrical",
@@ -159,13 +159,14 @@ def build(cfg: dict, *, wheel_radius: float, name: str = "powertrain") -> Subsys
     outputs = {o: shown[o] for o in (*(o for o in OUTPUTS if o in shown), *(o for o in shown if o not in OUTPUTS))}
     asm = Assembly(members, conns, name=name, inputs=INPUTS)
     bp = battery.pack_values(b)
-    sub = asm.as_subsystem(outputs, meta=dict(motor=cfg["powertrain"]["motor"],
-                                              electrical=cfg["powertrain"]["electrical"],
-        pack_R0_ohm=bp["R0"], pack_R1_ohm=bp["R1"], pack_C_F=bp["C"], pack_Q_Ah=bp["Q0_Ah"],
-        pack_U_nominal_V=bp["U_nominal"], pack_energy_kWh=bp["Q0_Ah"] * bp["U_nominal"] / 1000.0,
-        motor_J_kgm2=rotor_inertia(cfg), ratio=tr["ratio"], efficiency=tr["efficiency"]))
-    n_e = len(sub.quadrature)
-    sub.meta["layout"] = (f"{cfg['powertrain']['electrical']}: {sub.n_x - n_e} electrical states ({', '.join(s for s in sub.states if s not in sub.quadrature)})"
-                          f" and {n_e} energy integrals, from {len(members)} components "
+    level = cfg["powertrain"]["electrical"]
+    sub = asm.as_subsystem(outputs, meta=dict(
+        motor=cfg["powertrain"]["motor"], electrical=level, pack_R0_ohm=bp["R0"], pack_R1_ohm=bp["R1"],
+        pack_C_F=bp["C"], pack_Q_Ah=bp["Q0_Ah"], pack_U_nominal_V=bp["U_nominal"],
+        pack_energy_kWh=bp["Q0_Ah"] * bp["U_nominal"] / 1000.0, motor_J_kgm2=rotor_inertia(cfg),
+        ratio=tr["ratio"], efficiency=tr["efficiency"]))
+    electrical = [s for s in sub.states if s not in sub.quadrature]
+    sub.meta["layout"] = (f"{level}: {len(electrical)} electrical states ({', '.join(electrical)}) and "
+                          f"{len(sub.quadrature)} energy integrals, from {len(members)} components "
                           f"({', '.join(s.name for s in members)})")
     return sub
