@@ -156,7 +156,8 @@ USED_WITH = {"coupling": ("coupling", "weak")}
 def all_schemas() -> list:
     """Every section's schema, common ones first (``evcosim params``, the manual's reference)."""
     return list(COMMON.values()) + [s for d in powertrain.MOTORS.values() for s in d.schemas] + \
-        [s for v in VEHICLE_MODELS.values() for s in v[0]] + [d[0] for d in DRIVERS.values()]
+        [s for v in VEHICLE_MODELS.values() for s in v[0]] + [d[0] for d in DRIVERS.values()] + \
+        [s for r in COMPONENT_RUNS.values() for s in r.schemas if s.section not in COMMON]
 
 
 def schemas_for(vehicle_model: str, driver: str, coupling: str = "weak", motor: str = "dc") -> dict:
