@@ -15,7 +15,7 @@ from numba import njit
 
 from ._numeric import interp1
 
-from .errors import ModelError
+from .errors import ConfigError, ModelError
 from .subsystem import Subsystem
 
 
@@ -62,3 +62,19 @@ def table_source(name: str, t, values, names, units=None) -> Subsystem:
     return Subsystem(name=name, states=(), inputs=(), outputs=names,
                      units=dict(units or {}), params=p, x0=np.zeros(0),
                      derivatives=no_derivatives, outputs_fn=table_outputs)
+
+
+def time_rows(rows, key: str, columns: tuple[str, ...]) -> np.ndarray:
+    """The table of a scenario's rows ``[t_s, ...]`` of ``columns`` (names for
+    messages, time first) as an (n, len(columns)) array, each row checked for its
+    width and a strictly increasing time; a bad row raises ConfigError naming ``key``
+    and the row (``ConfigError.row``, 0-based, which the scenario turns into a line)."""
+    shape = "[" + ", ".join(columns) + "]"
+    for i, r in enumerate(rows):
+        def bad(msg, allowed):
+            raise ConfigError(f"row {i + 1} {r!r}: {msg}", key=key, allowed=allowed, row=i)
+        if len(r) != len(columns):
+            bad(f"has {len(r)} numbers", f"rows {shape} of {len(columns)} numbers")
+        if i and r[0] <= rows[i - 1][0]:
+            bad(f"time {r[0]} s does not increase (previous row {rows[i - 1][0]} s)", "strictly increasing times")
+    return np.asarray(rows, float).reshape(len(rows), len(columns))

@@ -38,8 +38,8 @@ As a subsystem (:func:`build`): states ``U0`` [V], ``SOC`` [-] and the energy
 integrals ``E_chem`` (:math:`\int U_{oc} I\,dt`), ``E_batt_ohmic``, ``E_batt_rc``
 [J], and on its own (``terminal_energy``) the terminal energy split into discharge
 ``E_term_out`` and charge ``E_term_in`` (the bond to what the pack feeds; in the
-powertrain the DC bus books them); input the pack current ``I`` [A]; outputs the source voltage
-:math:`E_0 = U_{oc} - U_0` and resistance :math:`R_0` that the DC bus
+powertrain the DC bus books them); input the pack current ``I`` [A]; outputs the
+source voltage :math:`E_0 = U_{oc} - U_0` and resistance :math:`R_0` that the DC bus
 (:mod:`.bus`) solves against, neither depending on ``I`` (so the bus and the
 battery form no algebraic loop), and ``Uoc``, ``SOC``, the capacitor energy
 ``E_cap``, and the chemical power ``P_chem``, terminal voltage ``U_term`` and heat
@@ -122,8 +122,8 @@ STATES = ("U0", "SOC", "E_chem", "E_batt_ohmic", "E_batt_rc")
 TERMINAL = ("E_term_out", "E_term_in")
 INPUTS = ("I",)
 OUTPUTS = ("E0", "R0", "Uoc", "SOC", "E_cap", "P_chem", "U_term", "P_heat")
-UNITS = dict(U0="V", SOC="-", E_chem="J", E_batt_ohmic="J", E_batt_rc="J", E_term_out="J", E_term_in="J", I="A", E0="V", R0="Ohm", Uoc="V",
-             E_cap="J", P_chem="W", U_term="V", P_heat="W")
+UNITS = dict(U0="V", SOC="-", E_chem="J", E_batt_ohmic="J", E_batt_rc="J", E_term_out="J", E_term_in="J",
+             I="A", E0="V", R0="Ohm", Uoc="V", E_cap="J", P_chem="W", U_term="V", P_heat="W")
 ENERGY = (
     ("chemical energy drawn from the cells", "state", "E_chem", -1),
     ("battery ohmic loss R0 I^2", "state", "E_batt_ohmic", 1),
@@ -146,17 +146,22 @@ def _uoc(x, p):
 
 
 @njit(cache=True, inline="always")
-def derivatives(t, x, u, p, dx):
+def _rates(x, u, p, uoc, dx):
     I, U0 = u[0], x[0]
     dx[0] = rc_rate(I, U0, p[P_R1], p[P_C])
     dx[1] = soc_rate(I, p[P_Q0])
-    dx[2] = _uoc(x, p) * I
+    dx[2] = uoc * I
     dx[3] = p[P_R0] * I * I
     dx[4] = U0 * U0 / p[P_R1]
     if x.size > 5:   # the terminal energy, discharge and charge
-        P = (_uoc(x, p) - U0 - p[P_R0] * I) * I
+        P = (uoc - U0 - p[P_R0] * I) * I
         dx[5] = max(P, 0.0)
         dx[6] = max(-P, 0.0)
+
+
+@njit(cache=True, inline="always")
+def derivatives(t, x, u, p, dx):
+    _rates(x, u, p, _uoc(x, p), dx)
 
 
 @njit(cache=True, inline="always")
@@ -175,7 +180,7 @@ def outputs(t, x, u, p, v):
 @njit(cache=True, inline="always")
 def outputs_derivatives(t, x, u, p, v, dx):
     outputs(t, x, u, p, v)
-    derivatives(t, x, u, p, dx)
+    _rates(x, u, p, v[2], dx)
 
 
 @njit(cache=True, inline="always")
@@ -207,4 +212,11 @@ def build(b: dict, *, name: str = "battery", terminal_energy: bool = False) -> S
         event_messages=(f"SOC reached soc_min = {b['soc_min']}", f"SOC reached soc_max = {b['soc_max']}"),
         # absolute tolerance scales: 10 mV, 1e-8 SOC, 1 J
         atol=np.array([1e-2, 1e-8] + [1.0] * (len(states) - 2)),
-        meta=dict(energy=ENERGY + (TERMINAL_ENERGY if terminal_energy else ()), event_actions=dict(soc_min=stop, soc_max=stop), pack=bp))
+        meta=dict(energy=ENERGY + (TERMINAL_ENERGY if terminal_energy else ()),
+                  event_actions=dict(soc_min=stop, soc_max=stop), **pack_figures(bp)))
+
+
+def pack_figures(bp: dict) -> dict:
+    """The pack's derived values for reports (from :func:`pack_values`)."""
+    return dict(pack_R0_ohm=bp["R0"], pack_R1_ohm=bp["R1"], pack_C_F=bp["C"], pack_Q_Ah=bp["Q0_Ah"],
+                pack_U_nominal_V=bp["U_nominal"], pack_energy_kWh=bp["Q0_Ah"] * bp["U_nominal"] / 1000.0)

@@ -134,19 +134,21 @@ def outputs(t, x, u, p, v):
 
 
 @njit(cache=True, inline="always")
-def derivatives(t, x, u, p, dx):
-    U, I, disc = _evaluate(u, p)
-    P = U * I
+def _terminal(P, dx):
     dx[0] = max(P, 0.0)
     dx[1] = max(-P, 0.0)
 
 
 @njit(cache=True, inline="always")
+def derivatives(t, x, u, p, dx):
+    U, I, disc = _evaluate(u, p)
+    _terminal(U * I, dx)
+
+
+@njit(cache=True, inline="always")
 def outputs_derivatives(t, x, u, p, v, dx):
     outputs(t, x, u, p, v)
-    P = v[2]
-    dx[0] = max(P, 0.0)
-    dx[1] = max(-P, 0.0)
+    _terminal(v[2], dx)
 
 
 @njit(cache=True, inline="always")

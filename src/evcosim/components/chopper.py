@@ -39,6 +39,7 @@ from numba import njit
 
 from ..params import Param, Schema
 from ..subsystem import Subsystem
+from .bus import PORT_IN
 
 SCHEMA = Schema("converter", [
     Param("Vsw_V", 1.0, "V", "switch conduction voltage drop (loss Vsw |Ia|)", lo=0.0),
@@ -55,7 +56,7 @@ def conduction_loss(Ia, Vsw, Rsw):
 # -- the subsystem -----------------------------------------------------------------------
 STATES = ("E_conv",)
 INPUTS = ("c_a", "d_a", "lo_a", "hi_a", "c_f", "d_f", "lo_f", "hi_f", "Ia", "If")
-OUTPUTS = ("c1", "d1", "lo1", "hi1", "I1", "c2", "d2", "lo2", "hi2", "I2", "P_loss")
+OUTPUTS = PORT_IN   # a port of the DC bus
 UNITS = dict(E_conv="J", c_a="V", d_a="-", lo_a="-", hi_a="-", c_f="V", d_f="-", lo_f="-", hi_f="-",
              Ia="A", If="A", c1="V", d1="-", lo1="-", hi1="-", I1="A", c2="V", d2="-", lo2="-", hi2="-",
              I2="A", P_loss="W")
@@ -80,7 +81,7 @@ def outputs(t, x, u, p, v):
 @njit(cache=True, inline="always")
 def outputs_derivatives(t, x, u, p, v, dx):
     outputs(t, x, u, p, v)
-    derivatives(t, x, u, p, dx)
+    dx[0] = v[10]
 
 
 def build(c: dict, *, name: str = "chopper") -> Subsystem:

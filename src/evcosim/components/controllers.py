@@ -177,24 +177,33 @@ def derivatives(t, x, u, p, dx):
 
 
 @njit(cache=True, inline="always")
+def regen_fade(w_axle, r_wheel, v_cut):
+    """The low-speed fade w(v) of regeneration at the axle speed w_axle [rad/s]: 0 below
+    the cut-off speed v_cut [m/s], 1 above twice it."""
+    return smoothstep((abs(w_axle) * r_wheel - v_cut) / max(v_cut, 1e-9))
+
+
+@njit(cache=True, inline="always")
+def friction_brakes(T_req, front, T_axle):
+    """(front, rear) friction torques [N m] for the wheel torque T_req asked of the
+    brakes, in series with regeneration: the rear takes its share (1 - front), the
+    front friction what regeneration (the negative axle torque T_axle) leaves of the
+    front share."""
+    return max(T_req * front - max(-T_axle, 0.0), 0.0), T_req * (1.0 - front)
+
+
+@njit(cache=True, inline="always")
 def outputs(t, x, u, p, v):
     gas, brake, w_axle, wm, Ui, If, T_axle = u[0], u[1], u[2], u[3], u[4], u[5], u[6]
-    v_car = abs(w_axle) * p[P_R_WHEEL]
-    fade = smoothstep((v_car - p[P_V_CUT]) / max(p[P_V_CUT], 1e-9))
+    fade = regen_fade(w_axle, p[P_R_WHEEL], p[P_V_CUT])
     T_req = brake * p[P_TB_MAX]
     Ia_ref = regen_current(T_req * p[P_FRONT], p[P_LM], If, p[P_IG], p[P_ETA], Ui, p[P_RA], p[P_IA_REGEN], fade)
     law = int(p[P_PEDAL])
     v[0], v[1], v[2], v[3] = armature_command(law, gas, brake, Ui, p[P_RA], Ia_ref)
     v[4], v[5], v[6], v[7] = field_command(int(p[P_FWC]), If, wm, p[P_RF], p[P_LF], p[P_IF0], p[P_N_BASE],
                                            p[P_TAU_F])
-    # friction brakes, in series with regeneration (source law: none)
-    Tbf = 0.0
-    Tbr = 0.0
-    if law == 0:
-        Tbr = T_req * (1.0 - p[P_FRONT])
-        Tbf = max(T_req * p[P_FRONT] - max(-T_axle, 0.0), 0.0)
-    v[8] = Tbf
-    v[9] = Tbr
+    # friction brakes (source law: none)
+    v[8], v[9] = friction_brakes(T_req, p[P_FRONT], T_axle) if law == 0 else (0.0, 0.0)
 
 
 def build(ct: dict, m: dict, tr: dict, *, wheel_radius: float, name: str = "controller") -> Subsystem:

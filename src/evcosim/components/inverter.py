@@ -42,7 +42,7 @@ from numba import njit
 
 from ..params import Param, Schema
 from ..subsystem import Subsystem
-from .chopper import OUTPUTS as PORT
+from .bus import PORT_IN as PORT
 
 SCHEMA = Schema("inverter", [
     Param("V_ce0_V", 0.9, "V", "IGBT threshold voltage", lo=0.0),

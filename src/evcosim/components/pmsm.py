@@ -156,20 +156,38 @@ def circle_ellipse(q, Is, psi):
 @njit(cache=True)
 def mtpa_current(q, T):
     """Current magnitude [A] for the torque T >= 0 along MTPA, where the torque rises
-    monotonically with the current (Illinois regula falsi in a bracket: a few
-    iterations to 1e-13)."""
+    monotonically with the current (:func:`_root` in a doubling bracket)."""
     lo, hi = 0.0, 1.0
     while _mtpa_torque(q, hi) < T and hi < 1e7:
         lo, hi = hi, 2.0 * hi
-    fa, fb = _mtpa_torque(q, lo) - T, _mtpa_torque(q, hi) - T
-    side, c_prev = 0, -1.0
+    return _root(q, MTPA_TORQUE, T, 0.0, lo, hi)
+
+
+#: the residuals :func:`_root` solves: the MTPA torque less T over the current
+#: magnitude, the flux less psi over i_d along the constant-torque curve
+MTPA_TORQUE, FLUX_AT_TORQUE = 0, 1
+
+
+@njit(cache=True, inline="always")
+def _residual(q, kind, T, psi, x):
+    if kind == MTPA_TORQUE:
+        return _mtpa_torque(q, x) - T
+    return _flux_at(q, T, x) - psi
+
+
+@njit(cache=True)
+def _root(q, kind, T, psi, lo, hi):
+    """The root of the residual ``kind`` in [lo, hi] (negative at lo, positive at hi)
+    by Illinois regula falsi: a few iterations to 1e-13; the last iterate."""
+    fa, fb = _residual(q, kind, T, psi, lo), _residual(q, kind, T, psi, hi)
+    side, c, c_prev = 0, hi, 1e300
     for _ in range(100):
         if fb == fa:
             break
         c = (lo * fb - hi * fa) / (fb - fa)
-        fc = _mtpa_torque(q, c) - T
-        if fc == 0.0 or abs(c - c_prev) <= 1e-13 * max(c, 1.0):
-            return c
+        fc = _residual(q, kind, T, psi, c)
+        if fc == 0.0 or abs(c - c_prev) <= 1e-13 * max(abs(c), 1.0):
+            break
         c_prev = c
         if fc > 0.0:
             hi, fb = c, fc
@@ -181,7 +199,7 @@ def mtpa_current(q, T):
             if side == 1:
                 fb *= 0.5
             side = 1
-    return hi
+    return c
 
 
 @njit(cache=True, inline="always")
@@ -224,31 +242,9 @@ def current_for_torque(q, T, psi):
     i_d, i_q = mtpa(q, mtpa_current(q, T))
     if flux(q, i_d, i_q) <= psi:
         return i_d, s * i_q
-    tm, lo, _ = max_torque(q, psi)
-    hi = i_d   # flux too large here, within the limit at the envelope's i_d (lo)
-    # Illinois regula falsi on the flux along the constant-torque curve; the
-    # feasible end (flux within the limit) is returned
-    fa, fb = _flux_at(q, T, lo) - psi, _flux_at(q, T, hi) - psi
-    side, c_prev = 0, 1e300
-    for _ in range(100):
-        if fb == fa:
-            break
-        c = (lo * fb - hi * fa) / (fb - fa)
-        fc = _flux_at(q, T, c) - psi
-        if fc <= 0.0:
-            lo, fa = c, fc
-            if side == 1:
-                fb *= 0.5
-            side = 1
-        else:
-            hi, fb = c, fc
-            if side == -1:
-                fa *= 0.5
-            side = -1
-        if fc == 0.0 or abs(c - c_prev) <= 1e-13 * max(abs(c), 1.0):
-            break
-        c_prev = c
-    return lo, s * _iq_at(q, T, lo)
+    # between the envelope's i_d (flux within the limit) and MTPA's (beyond it)
+    i_d = _root(q, FLUX_AT_TORQUE, T, psi, max_torque(q, psi)[1], i_d)
+    return i_d, s * _iq_at(q, T, i_d)
 
 
 @njit(cache=True, inline="always")

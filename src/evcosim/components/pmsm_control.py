@@ -51,7 +51,7 @@ from numba import njit
 
 from ..params import Param, Schema
 from ..subsystem import Subsystem
-from .controllers import smoothstep
+from .controllers import friction_brakes, regen_fade
 from .transmission import axle_torque
 from .pmsm import (N_MACHINE, P_IMAX, P_LAM, P_LD, P_LQ, P_PP, P_RS, current_for_torque, machine_params,
                    max_torque)
@@ -82,10 +82,8 @@ K_T = N_P + 1
 K_X = K_T + 1
 K_U = K_X + 3
 K_REF = K_U + 7
-K_V = K_REF + 3       # scratch: outputs (8), inputs (8) and states (3) of a recomputation
-K_UU = K_V + 8
-K_XX = K_UU + 8
-N_CACHE = K_XX + 3 - N_P
+K_V = K_REF + 3       # scratch: the outputs of a recomputation (8)
+N_CACHE = K_V + 8 - N_P
 SQRT3 = math.sqrt(3.0)
 
 
@@ -105,23 +103,26 @@ def envelope(q, wm, U):
 
 
 @njit(cache=True, inline="always")
+def _references(p, gas, brake, w_axle, wm, Um):
+    """(T_ref, id_ref, iq_ref): the torque command from the pedals within the
+    drive's envelope at the measured voltage Um, and its current references."""
+    T_env, psi = envelope(p, wm, Um)
+    if brake > 0.0:
+        fade = regen_fade(w_axle, p[C_RW], p[C_VCUT])
+        T_ref = -min(brake * p[C_TBMAX] * p[C_FRONT] * p[C_ETA] / p[C_IG], T_env) * fade
+    else:
+        T_ref = gas * T_env
+    id_ref, iq_ref = current_for_torque(p, T_ref, psi)
+    return T_ref, id_ref, iq_ref
+
+
+@njit(cache=True, inline="always")
 def _control(x, u, p, v):
     """Outputs into v; returns whether the voltage command was limited."""
     gas, brake, w_axle, wm, i_d, i_q, T_axle = u[0], u[1], u[2], u[3], u[4], u[5], u[6]
     Um = x[0]
-    T_env, psi = envelope(p, wm, Um)
-    T_req = brake * p[C_TBMAX]
-    Tbf = Tbr = 0.0
-    if brake > 0.0:
-        v_car = abs(w_axle) * p[C_RW]
-        fade = smoothstep((v_car - p[C_VCUT]) / max(p[C_VCUT], 1e-9))
-        Tf = T_req * p[C_FRONT]
-        T_ref = -min(Tf * p[C_ETA] / p[C_IG], T_env) * fade
-        Tbr = T_req * (1.0 - p[C_FRONT])
-        Tbf = max(Tf - max(-T_axle, 0.0), 0.0)
-    else:
-        T_ref = gas * T_env
-    id_ref, iq_ref = current_for_torque(p, T_ref, psi)
+    T_ref, id_ref, iq_ref = _references(p, gas, brake, w_axle, wm, Um)
+    Tbf, Tbr = friction_brakes(brake * p[C_TBMAX], p[C_FRONT], T_axle)
     wc = p[C_WC]
     we = p[P_PP] * wm
     ed, eq = id_ref - i_d, iq_ref - i_q
@@ -185,21 +186,15 @@ IDEAL_INPUTS = ("gas", "brake", "omega_axle", "wm", "U_batt")
 
 @njit(cache=True, inline="always")
 def _ideal(x, u, p, v):
-    # the dynamic controller's laws with the currents at their references; the
+    # the currents at their references, the stator at their steady-state voltages; the
     # regeneration achieved is the one commanded, so front friction tops up from T_ref
-    uu = p[K_UU:K_UU + 8]
-    uu[0], uu[1], uu[2], uu[3], uu[7] = u[0], u[1], u[2], u[3], u[4]
-    uu[4] = uu[5] = uu[6] = 0.0
-    xx = p[K_XX:K_XX + 3]
-    xx[0], xx[1], xx[2] = x[0], 0.0, 0.0
-    _control(xx, uu, p, v)
-    i_d, i_q, T_ref = v[2], v[3], v[4]
-    we = p[P_PP] * u[3]
+    gas, brake, w_axle, wm = u[0], u[1], u[2], u[3]
+    T_ref, i_d, i_q = _references(p, gas, brake, w_axle, wm, x[0])
+    we = p[P_PP] * wm
+    Tbf, Tbr = friction_brakes(brake * p[C_TBMAX], p[C_FRONT], axle_torque(T_ref, wm, p[C_IG], p[C_ETA]))
     v[0] = p[P_RS] * i_d - we * p[P_LQ] * i_q
     v[1] = p[P_RS] * i_q + we * (p[P_LD] * i_d + p[P_LAM])
-    if u[1] > 0.0:
-        T_axle = axle_torque(T_ref, u[3], p[C_IG], p[C_ETA])
-        v[5] = max(u[1] * p[C_TBMAX] * p[C_FRONT] - max(-T_axle, 0.0), 0.0)
+    v[2], v[3], v[4], v[5], v[6], v[7] = i_d, i_q, T_ref, Tbf, Tbr, x[0]
 
 
 @njit(cache=True, inline="always")

@@ -39,8 +39,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Callable
 
-import numpy as np
-
 from ..coupling.tight import Assembly
 from ..errors import ConfigError
 from ..params import Param, Schema
@@ -55,11 +53,12 @@ OUTPUTS = ("T_axle", "T_brake_front", "T_brake_rear", "wm", "nm_rpm", "Tm", "Pm"
 
 @dataclass(frozen=True)
 class Drive:
-    """A motor type: the sections it reads and ``build(cfg, wheel_radius) ->
-    (members, connections, outputs, ports)``: its converter, motor and controller
-    subsystems, their connections to each other and to ``gear``, ``bus`` and the
-    powertrain's inputs, the powertrain outputs it provides (name -> member.output)
-    and the names of its converters, each a port of the bus."""
+    """A motor type: the sections it reads and ``build(cfg, wheel_radius, U0) ->
+    (members, connections, outputs, converter)`` (``U0`` [V] the DC link's voltage at
+    the start): its converter, motor (``motor``) and controller (``controller``)
+    subsystems, their connections to each other and to the bus beyond those every
+    drive has (see :func:`build`), the powertrain outputs it adds (name ->
+    member.output) and its converter's name, a port of the bus."""
 
     schemas: tuple
     build: Callable
@@ -67,7 +66,7 @@ class Drive:
     machine: str        # the section that holds the rotor inertia J_kgm2
 
 
-def _dc_drive(cfg: dict, wheel_radius: float):
+def _dc_drive(cfg: dict, wheel_radius: float, U0: float):
     if cfg["powertrain"]["electrical"] != "dynamic":
         raise ConfigError(f"{cfg['powertrain']['electrical']!r} is not available for the DC machine (its "
                           "chopper's duty sets a voltage, so its steady currents are not a closed-form "
@@ -76,43 +75,32 @@ def _dc_drive(cfg: dict, wheel_radius: float):
     m, c, tr, ct = cfg["motor"], cfg["converter"], cfg["transmission"], cfg["controller"]
     members = [chopper.build(c), dc_motor.build(m),
                controllers.build(ct, m, tr, wheel_radius=wheel_radius)]
-    conns = [("powertrain.gas", "controller.gas"), ("powertrain.brake", "controller.brake"),
-             ("powertrain.omega_axle", "controller.omega_axle"), ("gear.wm", "controller.wm"),
-             ("motor.Ui", "controller.Ui"), ("motor.If", "controller.If"), ("gear.T_axle", "controller.T_axle"),
+    conns = [("motor.Ui", "controller.Ui"), ("motor.If", "controller.If"), ("gear.T_axle", "controller.T_axle"),
              *((f"controller.{n}", f"chopper.{n}") for n in controllers.OUTPUTS[:8]),
              ("motor.Ia", "chopper.Ia"), ("motor.If", "chopper.If"),
-             *((f"chopper.{n}", f"bus.chopper_{n}") for n in chopper.OUTPUTS),
-             ("bus.chopper_V1", "motor.Ua"), ("bus.chopper_V2", "motor.Uf"), ("gear.wm", "motor.wm"),
-             ("motor.Tm", "gear.Tm")]
-    outputs = dict(T_brake_front="controller.T_brake_front", T_brake_rear="controller.T_brake_rear",
-                   Tm="motor.Tm", alpha="bus.chopper_duty1", beta="bus.chopper_duty2", Ua="bus.chopper_V1",
-                   Uf="bus.chopper_V2", Ui="motor.Ui", P_conv_loss="chopper.P_loss", E_mag="motor.E_mag")
-    return members, conns, outputs, ("chopper",)
+             ("bus.chopper_V1", "motor.Ua"), ("bus.chopper_V2", "motor.Uf")]
+    outputs = dict(alpha="bus.chopper_duty1", beta="bus.chopper_duty2", Ua="bus.chopper_V1",
+                   Uf="bus.chopper_V2", Ui="motor.Ui")
+    return members, conns, outputs, "chopper"
 
 
-def _pmsm_drive(cfg: dict, wheel_radius: float):
+def _pmsm_drive(cfg: dict, wheel_radius: float, U0: float):
     m, tr = cfg["pmsm"], cfg["transmission"]
-    bp = battery.pack_values(cfg["battery"])
-    U0 = float(np.interp(cfg["battery"]["soc0"], bp["ocv_soc"], bp["ocv_V"])) - cfg["battery"]["U0_0_V"]
     quasi_static = cfg["powertrain"]["electrical"] == "quasi-static"
     control = pmsm_control.build_ideal if quasi_static else pmsm_control.build
     members = [inverter.build(cfg["inverter"]), (pmsm.build_ideal if quasi_static else pmsm.build)(m),
                control(cfg["pmsm_control"], m, tr, wheel_radius=wheel_radius, U0=U0)]
     currents = ([("controller.id_ref", "motor.id_ref"), ("controller.iq_ref", "motor.iq_ref")] if quasi_static
-                else [("motor.id", "controller.id"), ("motor.iq", "controller.iq"), ("gear.T_axle", "controller.T_axle"),
-                      ("bus.inverter_V1", "motor.vd"), ("bus.inverter_V2", "motor.vq")])
-    conns = [("powertrain.gas", "controller.gas"), ("powertrain.brake", "controller.brake"),
-             ("powertrain.omega_axle", "controller.omega_axle"), ("gear.wm", "controller.wm"), *currents,
-             ("bus.U_batt", "controller.U_batt"),
-             ("controller.vd", "inverter.vd"), ("controller.vq", "inverter.vq"), ("motor.id", "inverter.id"),
-             ("motor.iq", "inverter.iq"), ("controller.U_meas", "inverter.U_meas"),
-             *((f"inverter.{n}", f"bus.inverter_{n}") for n in chopper.OUTPUTS),
-             ("gear.wm", "motor.wm"), ("motor.Tm", "gear.Tm")]
-    outputs = dict(T_brake_front="controller.T_brake_front", T_brake_rear="controller.T_brake_rear",
-                   Tm="motor.Tm", id="motor.id", iq="motor.iq", P_conv_loss="inverter.P_loss", E_mag="motor.E_mag", vd="bus.inverter_V1",
-                   vq="bus.inverter_V2", id_ref="controller.id_ref", iq_ref="controller.iq_ref",
-                   T_ref="controller.T_ref", U_meas="controller.U_meas")
-    return members, conns, outputs, ("inverter",)
+                else [("motor.id", "controller.id"), ("motor.iq", "controller.iq"),
+                      ("gear.T_axle", "controller.T_axle"), ("bus.inverter_V1", "motor.vd"),
+                      ("bus.inverter_V2", "motor.vq")])
+    conns = [*currents, ("bus.U_batt", "controller.U_batt"), ("controller.vd", "inverter.vd"),
+             ("controller.vq", "inverter.vq"), ("motor.id", "inverter.id"), ("motor.iq", "inverter.iq"),
+             ("controller.U_meas", "inverter.U_meas")]
+    outputs = dict(id="motor.id", iq="motor.iq", vd="bus.inverter_V1", vq="bus.inverter_V2",
+                   id_ref="controller.id_ref", iq_ref="controller.iq_ref", T_ref="controller.T_ref",
+                   U_meas="controller.U_meas")
+    return members, conns, outputs, "inverter"
 
 
 MOTORS = {
@@ -146,25 +134,32 @@ def build(cfg: dict, *, wheel_radius: float, name: str = "powertrain") -> Subsys
 
     ``wheel_radius`` [m] converts the regeneration cut-off speed to wheel speed."""
     drive = MOTORS[cfg["powertrain"]["motor"]]
-    b, tr = cfg["battery"], cfg["transmission"]
-    members, conns, outs, ports = drive.build(cfg, wheel_radius)
+    tr = cfg["transmission"]
+    bat = battery.build(cfg["battery"])
+    E0 = float(bat.evaluate(0.0, bat.x0, [0.0])[1][bat.outputs.index("E0")])
+    members, conns, outs, conv = drive.build(cfg, wheel_radius, E0)
     # the energy audit lists the members' terms in this order: source first
-    members = [battery.build(b), *members, transmission.build(tr), bus.build(ports)]
-    conns = conns + [("powertrain.omega_axle", "gear.omega_axle"), ("battery.E0", "bus.E0"),
-                     ("battery.R0", "bus.R0"), ("battery.Uoc", "bus.Uoc"), ("bus.I_batt", "battery.I")]
+    members = [bat, *members, transmission.build(tr), bus.build((conv,))]
+    # what every drive has: the pedals and speeds to its controller, the gear between
+    # its motor and the axle, its converter a port of the bus, the pack on the bus
+    conns = [("powertrain.gas", "controller.gas"), ("powertrain.brake", "controller.brake"),
+             ("powertrain.omega_axle", "controller.omega_axle"), ("gear.wm", "controller.wm"), *conns,
+             *((f"{conv}.{n}", f"bus.{conv}_{n}") for n in bus.PORT_IN), ("gear.wm", "motor.wm"),
+             ("motor.Tm", "gear.Tm"), ("powertrain.omega_axle", "gear.omega_axle"), ("battery.E0", "bus.E0"),
+             ("battery.R0", "bus.R0"), ("battery.Uoc", "bus.Uoc"), ("bus.I_batt", "battery.I")]
     shown = dict(T_axle="gear.T_axle", wm="gear.wm", nm_rpm="gear.nm_rpm", Pm="gear.Pm", U_batt="bus.U_batt",
                  I_batt="bus.I_batt", P_batt="bus.P_batt", Uoc="battery.Uoc", P_chem="battery.P_chem",
-                 disc="bus.disc", E_cap="battery.E_cap", **outs)
+                 disc="bus.disc", E_cap="battery.E_cap", T_brake_front="controller.T_brake_front",
+                 T_brake_rear="controller.T_brake_rear", Tm="motor.Tm", P_conv_loss=f"{conv}.P_loss",
+                 E_mag="motor.E_mag", **outs)
     # the DC machine's outputs in their order, then the other drives' own
     outputs = {o: shown[o] for o in (*(o for o in OUTPUTS if o in shown), *(o for o in shown if o not in OUTPUTS))}
     asm = Assembly(members, conns, name=name, inputs=INPUTS)
-    bp = battery.pack_values(b)
     level = cfg["powertrain"]["electrical"]
     sub = asm.as_subsystem(outputs, meta=dict(
-        motor=cfg["powertrain"]["motor"], electrical=level, pack_R0_ohm=bp["R0"], pack_R1_ohm=bp["R1"],
-        pack_C_F=bp["C"], pack_Q_Ah=bp["Q0_Ah"], pack_U_nominal_V=bp["U_nominal"],
-        pack_energy_kWh=bp["Q0_Ah"] * bp["U_nominal"] / 1000.0, motor_J_kgm2=rotor_inertia(cfg),
-        ratio=tr["ratio"], efficiency=tr["efficiency"]))
+        motor=cfg["powertrain"]["motor"], electrical=level,
+        **{k: v for k, v in bat.meta.items() if k.startswith("pack_")},
+        motor_J_kgm2=rotor_inertia(cfg), ratio=tr["ratio"], efficiency=tr["efficiency"]))
     electrical = [s for s in sub.states if s not in sub.quadrature]
     sub.meta["layout"] = (f"{level}: {len(electrical)} electrical states ({', '.join(electrical)}) and "
                           f"{len(sub.quadrature)} energy integrals, from {len(members)} components "

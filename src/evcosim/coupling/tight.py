@@ -258,6 +258,7 @@ class Assembly:
             B.append(f"    v{k} = p[{va}:{vb}]")
             B.append("    q{} = p[{}:{}]".format(k, *self._bounds(k)))
         final, combined = set(), set()
+        gathered = {s.name: set() for s in self.subsystems}   # inputs already at their final values
         last = {name: i for i, (name, _) in enumerate(self._calls)}
         for c, (name, outs) in enumerate(self._calls):
             s = self.by_name[name]
@@ -269,7 +270,9 @@ class Assembly:
                 B.append(f"    _b{k}(t, y[{a}:{b}], u{k}, q{k}, v{k}, dy[{a}:{b}])")
                 combined.add(name)
             else:
-                B += self._gather(s, only=set(s.feedthrough) if outs is None else set(s.feedthrough) & known)
+                take = set(s.feedthrough) if outs is None else set(s.feedthrough) & known
+                B += self._gather(s, only=take - gathered[name])
+                gathered[name] |= take
                 B.append(f"    _o{k}(t, y[{a}:{b}], u{k}, q{k}, v{k})")
             final |= {(name, o) for o in (s.outputs if outs is None else outs)}
         if out_name:
@@ -281,7 +284,7 @@ class Assembly:
         if with_derivs:
             for s in self.subsystems:
                 if s.name not in combined:
-                    B += self._gather(s)
+                    B += self._gather(s, only=set(s.inputs) - gathered[s.name])
             for s in self.subsystems:
                 if s.name in combined:
                     continue
@@ -332,8 +335,9 @@ class Assembly:
         idx = self._index
         expose = [f"    v[{i}] = v{idx[m]}[{pos}]" for i, (m, pos) in enumerate(exposed)]
         L = self._imports()
-        # inlined where they are called, like the members into them: the views of y and
-        # p then stay inside one function, and numba drops their reference counting
+        # compiled without reference counting (the members are inlined into them and
+        # allocate nothing): counting the views of y and p that each member call takes
+        # cost six times the members' own arithmetic
         jit = '@njit(cache=True, _nrt=False)'
         L += ["", jit, "def derivatives(t, y, u, p, dy):"] + self._body(True, None)
         L += ["", jit, "def outputs(t, y, u, p, v):"] + self._body(False, None) + expose
@@ -341,8 +345,7 @@ class Assembly:
         L += ["", jit, "def events(t, y, u, p, g):"] + self._events_body()
         return "\n".join(L + [""])
 
-    def as_subsystem(self, outputs: dict[str, str], *, units: dict | None = None, meta: dict | None = None,
-                     event_messages: dict | None = None) -> Subsystem:
+    def as_subsystem(self, outputs: dict[str, str], *, meta: dict | None = None) -> Subsystem:
         """The assembly as one :class:`~evcosim.subsystem.Subsystem` named
         :attr:`name` with the inputs :attr:`inputs`: a component layout that other
         assemblies, the weak master and the FMU export treat like any subsystem.
@@ -352,8 +355,7 @@ class Assembly:
         that name; it is then "member.state". Feedthrough and ``depends`` follow from
         the members'; quadratures, tolerances, events (named like the states) and
         the energy audit's terms (``meta["energy"]``, their signals renamed) are the
-        members', in member order. ``event_messages`` may replace members' messages
-        by event name."""
+        members', in member order; ``meta`` adds to its report values."""
         if not self.name:
             raise ModelError("an assembly used as a subsystem needs a name")
         if self.projecting:
@@ -381,8 +383,7 @@ class Assembly:
                                sign))
             for e, act in s.meta.get("event_actions", {}).items():
                 actions[ev[(s.name, e)]] = act
-        messages = event_messages or {}
-        u = dict(units or {})
+        u = {}
         for s in self.subsystems:
             for n in s.states:
                 u.setdefault(st[(s.name, n)], s.units.get(n, ""))
@@ -395,8 +396,7 @@ class Assembly:
             depends={o: tuple(i for i in self.inputs if i in d) for o, d in dep.items() if set(d) != set(feed)},
             quadrature=tuple(st[(s.name, q)] for s in self.subsystems for q in s.quadrature),
             events_fn=mod.events if self.n_events else None, event_names=tuple(ev.values()),
-            event_messages=tuple(messages.get(ev[(s.name, e)], msg) for s in self.subsystems
-                                 for e, msg in zip(s.event_names, s.event_messages)),
+            event_messages=tuple(m for s in self.subsystems for m in s.event_messages),
             atol=self.atol, lightly_damped=any(s.lightly_damped for s in self.subsystems),
             meta={**(meta or {}), "energy": tuple(energy), "event_actions": actions,
                   "members": tuple(s.name for s in self.subsystems)})

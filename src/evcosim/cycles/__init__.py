@@ -65,7 +65,7 @@ def load_cycle(name_or_path: str, *, key: str = "driver.cycle", origin: str | No
     st = path.stat()
     cache_key = (str(path.resolve()), st.st_mtime_ns, st.st_size, span)
     if cache_key not in _PARSED:          # parsed and checked before, file unchanged
-        _PARSED[cache_key] = _read(path, src, span)
+        _PARSED[cache_key] = read_table(path, src, span=span)
     t, v = _PARSED[cache_key]
     return Cycle(name=name, t=t.copy(), v=v.copy(), source=src)
 
@@ -78,21 +78,26 @@ def _decode(raw: bytes, src: str, line: int, encoding: str = "utf-8") -> str:
                           source=src, line=line, allowed="a CSV text file in UTF-8") from None
 
 
-def _read(path: Path, src: str, span: float | None):
-    """(t, v) [s, m/s] of a cycle file, checked row by row (see :func:`load_cycle`)."""
+def read_table(path: Path, src: str, *, time: str = "time_s", columns: dict = SPEED_COLUMNS,
+               what: str = "speed", nonnegative: bool = True, kind: str = "cycle", span: float | None = None):
+    """(t, v) of a CSV time table: a header naming the ``time`` column and one of
+    ``columns`` (name -> factor to SI), the times strictly increasing, the values
+    finite (and >= 0 with ``nonnegative``), checked row by row; a bad row raises
+    ConfigError naming the file, line and column (``what`` names the values, ``kind``
+    the table in messages). ``span`` as in :func:`load_cycle`."""
+    allowed = f"{time} and one of " + ", ".join(columns)
     with open(path, "rb") as fh:
         first = fh.readline()
         if not first.strip():
             raise ConfigError("empty file or empty header line", source=src, line=1,
-                              allowed="a header naming time_s and one of " + ", ".join(SPEED_COLUMNS))
+                              allowed="a header naming " + allowed)
         header = [h.strip() for h in next(csv.reader([_decode(first, src, 1, "utf-8-sig")]))]
-        speed_cols = [c for c in header if c in SPEED_COLUMNS]
-        if "time_s" not in header or not speed_cols:
+        value_cols = [c for c in header if c in columns]
+        if time not in header or not value_cols:
             shown = repr(header) if len(repr(header)) <= 80 else repr(header)[:77] + "..."
-            raise ConfigError(f"header {shown} lacks the columns", source=src, line=1,
-                              allowed="time_s and one of " + ", ".join(SPEED_COLUMNS))
-        cols = _Columns(src, header, header.index("time_s"), header.index(speed_cols[0]),
-                        SPEED_COLUMNS[speed_cols[0]])
+            raise ConfigError(f"header {shown} lacks the columns", source=src, line=1, allowed=allowed)
+        cols = _Columns(src, header, header.index(time), header.index(value_cols[0]), columns[value_cols[0]],
+                        what, nonnegative)
         ts, vs = [], []
         line, hint, t_last, t_stop, n_beyond = 1, _FIRST_CHUNK_B, None, None, 0
         while True:
@@ -118,7 +123,7 @@ def _read(path: Path, src: str, span: float | None):
                 t_last = float(t[-1])
     t = np.concatenate(ts) if ts else np.zeros(0)
     if t.size < 2:
-        raise ConfigError("a cycle needs at least two rows", source=src)
+        raise ConfigError(f"a {kind} needs at least two rows", source=src)
     return t, np.concatenate(vs)
 
 
@@ -126,8 +131,9 @@ class _Columns:
     """The parser of a cycle file's data rows: blocks of lines at a time through
     numpy, and line by line (to name the line and column) when a block fails."""
 
-    def __init__(self, src, header, it, iv, scale):
+    def __init__(self, src, header, it, iv, scale, what="speed", nonnegative=True):
         self.src, self.header, self.it, self.iv, self.scale = src, header, it, iv, scale
+        self.what, self.nonnegative = what, nonnegative
         self.n = len(header)
 
     def parse(self, block: list[bytes], line0: int, t_last) -> tuple[np.ndarray, np.ndarray]:
@@ -148,7 +154,8 @@ class _Columns:
             if a is not None and text.count(",") == (self.n - 1) * a.shape[0]:
                 t, v = a[:, 0], a[:, 1] * self.scale
                 prev = np.concatenate([[-np.inf if t_last is None else t_last], t[:-1]])
-                if np.all(np.isfinite(t)) and np.all(np.isfinite(v)) and np.all(v >= 0) and np.all(t > prev):
+                if (np.all(np.isfinite(t)) and np.all(np.isfinite(v)) and np.all(t > prev)
+                        and not (self.nonnegative and np.any(v < 0))):
                     return t, v
         return self._slow(block, line0, t_last)
 
@@ -176,8 +183,8 @@ class _Columns:
                                       line=ln, allowed="finite numbers")
                 vals.append(x)
             ti, vi = vals[0], vals[1] * self.scale
-            if vi < 0:
-                raise ConfigError(f"{self._name(self.iv)}: speed {row[self.iv].strip()} is negative",
+            if self.nonnegative and vi < 0:
+                raise ConfigError(f"{self._name(self.iv)}: {self.what} {row[self.iv].strip()} is negative",
                                   source=self.src, line=ln, allowed=">= 0")
             prev = t[-1] if t else t_last
             if prev is not None and ti <= prev:

@@ -18,7 +18,7 @@ import numpy as np
 
 from ..errors import ConfigError
 from ..params import Param, Schema
-from ..signals import table_source
+from ..signals import table_source, time_rows
 
 SCHEMA = Schema("pedals", [
     Param("schedule", "full-throttle", "-", "built-in schedule, or 'table' to use points",
@@ -66,16 +66,12 @@ def schedule_rows(cfg: dict, source=None) -> np.ndarray:
     if not rows:
         raise ConfigError("schedule = 'table' needs points", key=key, source=source,
                           allowed="list of [t_s, gas, brake] rows")
+    table = time_rows(rows, key, ("t_s", "gas", "brake"))
     for i, r in enumerate(rows):
-        def bad(msg, allowed):
-            raise ConfigError(f"row {i + 1} {r!r}: {msg}", key=key, source=source, allowed=allowed, row=i)
-        if len(r) != 3:
-            bad(f"has {len(r)} numbers", "rows [t_s, gas, brake] of 3 numbers")
-        if i and r[0] <= rows[i - 1][0]:
-            bad(f"time {r[0]} s does not increase (previous row {rows[i - 1][0]} s)", "strictly increasing times")
         if not (0.0 <= r[1] <= 1.0 and 0.0 <= r[2] <= 1.0):
-            bad("pedal positions must lie in [0, 1]", "gas and brake in [0, 1]")
-    return np.asarray(rows, float)
+            raise ConfigError(f"row {i + 1} {r!r}: pedal positions must lie in [0, 1]", key=key, source=source,
+                              allowed="gas and brake in [0, 1]", row=i)
+    return table
 
 
 def build(rows: np.ndarray, name: str = "driver"):

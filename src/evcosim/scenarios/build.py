@@ -189,6 +189,7 @@ def resolve(sc: Scenario) -> dict:
     """Every section of the scenario validated and completed with defaults; a
     section the run does not use is refused (its settings would be ignored)."""
     top = SCENARIO.resolve(sc.section("scenario"), locate=sc.locate)
+    motor = powertrain.SCHEMA.resolve(sc.section("powertrain"), locate=sc.locate)["motor"]
     if top["component"]:
         for k in ("vehicle_model", "driver", "coupling"):
             if k in sc.raw.get("scenario", {}):
@@ -197,10 +198,8 @@ def resolve(sc: Scenario) -> dict:
         run = COMPONENT_RUNS[top["component"]]
         schemas = {s.section: s for s in (SCENARIO, SOLVER, OUTPUT, *run.schemas)}
         if run.powertrain:
-            motor = powertrain.SCHEMA.resolve(sc.section("powertrain"), locate=sc.locate)["motor"]
             schemas.update({s.section: s for s in (*powertrain.SCHEMAS, *powertrain.MOTORS[motor].schemas)})
     else:
-        motor = powertrain.SCHEMA.resolve(sc.section("powertrain"), locate=sc.locate)["motor"]
         schemas = schemas_for(top["vehicle_model"], top["driver"], top["coupling"], motor)
     for section in sc.raw:
         if section not in schemas:
@@ -319,14 +318,14 @@ def _build(sc: Scenario) -> Model:
         t_end = cyc.duration
     check_span(sc, cfg, t_end, asm, from_cycle=top["t_end_s"] == 0.0)
     t_eval = _output_times(t_end, top["output_step_s"])
-    actions = {}
-    for s in asm.subsystems:
-        for ev, act in s.meta.get("event_actions", {}).items():
-            actions[f"{s.name}.{ev}"] = act
-    return Model(scenario=sc, config=cfg, assembly=asm, t_end=t_end, t_eval=t_eval, event_actions=actions,
-                 cycle=cyc, roles=dict(vehicle=vsub.name, powertrain=pt.name, driver=dsub.name,
-                                       **{s.name: s.name for s in extra}),
-                 input_knots=np.asarray(knots, float))
+    roles = dict(vehicle=vsub.name, powertrain=pt.name, driver=dsub.name, **{s.name: s.name for s in extra})
+    return Model(scenario=sc, config=cfg, assembly=asm, t_end=t_end, t_eval=t_eval,
+                 event_actions=_event_actions(asm), cycle=cyc, roles=roles, input_knots=np.asarray(knots, float))
+
+
+def _event_actions(asm: Assembly) -> dict:
+    """"sub.event" -> "stop" | "error" of the members' stop events."""
+    return {f"{s.name}.{ev}": act for s in asm.subsystems for ev, act in s.meta.get("event_actions", {}).items()}
 
 
 def _output_times(t_end: float, step: float) -> np.ndarray:
@@ -345,6 +344,6 @@ def _build_component(sc: Scenario, cfg: dict) -> Model:
         _refuse(sc, "scenario.t_end_s", "the input history has no length", "(0, inf) s")
     check_span(sc, cfg, t_end, asm, from_cycle=False)
     t_eval = _output_times(t_end, top["output_step_s"])
-    actions = {f"{s.name}.{ev}": act for s in asm.subsystems for ev, act in s.meta.get("event_actions", {}).items()}
-    return Model(scenario=sc, config=cfg, assembly=asm, t_end=t_end, t_eval=t_eval, event_actions=actions,
-                 roles=roles, input_knots=np.asarray(knots, float), figures=figures)
+    return Model(scenario=sc, config=cfg, assembly=asm, t_end=t_end, t_eval=t_eval,
+                 event_actions=_event_actions(asm), roles=roles, input_knots=np.asarray(knots, float),
+                 figures=figures)

@@ -23,7 +23,6 @@ and the envelope). The dynamometer absorbs the axle work, which closes the audit
 
 from __future__ import annotations
 
-import csv
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable
@@ -35,9 +34,9 @@ from ..components import battery, powertrain
 from ..coupling.tight import Assembly
 from ..errors import ConfigError
 from ..params import Param, Schema
-from ..signals import pack_table, table_source, table_value
+from ..cycles import read_table
+from ..signals import pack_table, table_source, table_value, time_rows
 from ..subsystem import Subsystem
-from ..textfile import read_text
 
 PROFILE = Schema("profile", [
     Param("current", [], "s, A", "rows [t_s, I_A] of the pack current (discharge > 0)", kind="rows"),
@@ -74,70 +73,25 @@ def profile_source(t: np.ndarray, current: np.ndarray, name: str = "profile") ->
 
 
 def _rows(cfg, sc) -> np.ndarray:
+    """The profile's (n, 2) rows [t_s, I_A], from the section or its CSV file."""
     key = "profile.current"
-    src, line = sc.locate(key)
     if cfg["file"]:
         if cfg["current"]:
-            where = sc.locate("profile.file")
             raise ConfigError("give either rows (profile.current) or a file, not both", key="profile.file",
-                              source=where[0], line=where[1],
                               allowed="a file with profile.current = [] (--set \"profile.current=[]\"), or rows")
-        return _read_csv(cfg["file"], sc)
-    rows = cfg["current"]
-    if len(rows) < 2:
-        raise ConfigError(f"{len(rows)} rows; a profile needs at least two", key=key, source=src, line=line,
+        path = Path(cfg["file"])
+        if not path.is_absolute() and Path(sc.source).parent.is_dir():
+            path = Path(sc.source).parent / path
+        if not path.is_file():
+            raise ConfigError(f"no file {cfg['file']!r}", key="profile.file",
+                              allowed="a CSV file with the columns t_s and I_A")
+        t, current = read_table(path, str(path), time="t_s", columns={"I_A": 1.0}, what="current",
+                                nonnegative=False, kind="current profile")
+        return np.column_stack([t, current])
+    if len(cfg["current"]) < 2:
+        raise ConfigError(f"{len(cfg['current'])} rows; a profile needs at least two", key=key,
                           allowed="rows [t_s, I_A], or file = a CSV")
-    for i, r in enumerate(rows):
-        where = sc.locate(key, row=i)
-        if len(r) != 2:
-            raise ConfigError(f"row {i + 1} {r!r} has {len(r)} numbers", key=key, source=where[0], line=where[1],
-                              allowed="rows [t_s, I_A] of 2 numbers")
-        if i and r[0] <= rows[i - 1][0]:
-            raise ConfigError(f"row {i + 1} {r!r}: time {r[0]} s does not increase (previous row "
-                              f"{rows[i - 1][0]} s)", key=key, source=where[0], line=where[1],
-                              allowed="strictly increasing times")
-    return np.asarray(rows, float)
-
-
-def _read_csv(name: str, sc) -> np.ndarray:
-    path = Path(name)
-    if not path.is_absolute() and Path(sc.source).parent.is_dir():
-        path = Path(sc.source).parent / path
-    src = str(path)
-    if not path.is_file():
-        where = sc.locate("profile.file")
-        raise ConfigError(f"no file {name!r}", key="profile.file", source=where[0], line=where[1],
-                          allowed="a CSV file with the columns t_s and I_A")
-    lines = read_text(path).splitlines()
-    header = [h.strip() for h in next(csv.reader(lines[:1]), [])]
-    if "t_s" not in header or "I_A" not in header:
-        raise ConfigError(f"header {header!r} lacks the columns", source=src, line=1, allowed="t_s and I_A")
-    it, ii = header.index("t_s"), header.index("I_A")
-    rows = []
-    for ln, row in enumerate(csv.reader(lines[1:]), start=2):
-        if not row or all(not c.strip() for c in row):
-            continue
-        if len(row) != len(header):
-            raise ConfigError(f"{len(row)} columns, the header has {len(header)}", source=src, line=ln,
-                              allowed=", ".join(header))
-        vals = []
-        for j in (it, ii):
-            try:
-                x = float(row[j])
-            except ValueError:
-                raise ConfigError(f"column {j + 1} ({header[j]}): {row[j].strip()!r} is not a number",
-                                  source=src, line=ln) from None
-            if not np.isfinite(x):
-                raise ConfigError(f"column {j + 1} ({header[j]}): {row[j].strip()} is not finite", source=src,
-                                  line=ln, allowed="finite numbers")
-            vals.append(x)
-        if rows and vals[0] <= rows[-1][0]:
-            raise ConfigError(f"column {it + 1} (t_s): time {vals[0]} s does not increase (previous row "
-                              f"{rows[-1][0]} s)", source=src, line=ln, allowed="strictly increasing time")
-        rows.append(vals)
-    if len(rows) < 2:
-        raise ConfigError(f"{len(rows)} data rows; a profile needs at least two", source=src)
-    return np.asarray(rows, float)
+    return time_rows(cfg["current"], key, ("t_s", "I_A"))
 
 
 def _battery_run(cfg: dict, sc):
