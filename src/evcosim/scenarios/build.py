@@ -206,7 +206,7 @@ def resolve(sc: Scenario) -> dict:
             src, line, key = _locate_section(sc, section)
             choice = ", ".join(f"{k} = {top[k]!r}" for k in (("component",) if top["component"] else
                                                                ("vehicle_model", "driver", "coupling")))
-            if not top["component"]:
+            if "powertrain" in schemas:
                 choice += f", powertrain.motor = {motor!r}"
             raise ConfigError(f"section [{section}] is not used by {choice}; its settings would be ignored",
                               key=key, source=src, line=line, allowed=", ".join(schemas))
