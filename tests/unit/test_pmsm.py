@@ -119,7 +119,7 @@ def test_the_pmsm_launch_beats_the_dc_machine():
 def test_the_quasi_static_drive_uses_the_dynamic_drives_energy_on_udds():
     """powertrain.electrical = "quasi-static" (ideal current tracking, no current
     states) against the dynamic drive on the whole UDDS: energy use within 1 %
-    (measured 0.011 %), the same speed tracking."""
+    (measured 0.016 %), the same speed tracking."""
     dyn = simulate("cycle", ["powertrain.motor=pmsm"])
     qs = simulate("cycle", ["powertrain.motor=pmsm", "powertrain.electrical=quasi-static"])
     assert dyn.status == qs.status == "success"
