@@ -72,8 +72,14 @@ VEHICLE_MODELS = {
 -> (subsystem, connections, wheel radius [m], equivalent mass [kg], other subsystems))."""
 
 
-def _driver_pedals(cfg, sc, vsub, m_eq):
-    rows = pedal_schedule.schedule_rows(cfg["pedals"])
+def _read_pedals(cfg, sc):
+    if cfg["scenario"]["t_end_s"] <= 0.0:
+        _refuse(sc, "scenario.t_end_s", "a pedal schedule has no length of its own; t_end_s must be > 0",
+                "(0, inf) s with driver = 'pedals'")
+    return pedal_schedule.schedule_rows(cfg["pedals"])
+
+
+def _driver_pedals(rows, cfg, sc, vsub, m_eq):
     sub = pedal_schedule.build(rows)
     return sub, [("driver.gas", "powertrain.gas"), ("driver.brake", "powertrain.brake")], None, rows[:, 0]
 
@@ -85,21 +91,28 @@ def _road_load(cfg, vsub):
     return vsub.meta.get("road_load") or cfg.get("vehicle") or cfg["bench"]
 
 
-def _driver_cycle(cfg, sc, vsub, m_eq):
+def _read_cycle(cfg, sc):
     d = cfg["driver"]
     src, line = sc.locate("driver.cycle")
     t_end = cfg["scenario"]["t_end_s"]   # the run reads the cycle up to its end and the preview
-    cyc = load_cycle(d["cycle"], origin=f"{src}:{line}" if line else src,
-                     span=t_end + d["preview_s"] if t_end > 0 else None)
+    return load_cycle(d["cycle"], origin=f"{src}:{line}" if line else src,
+                      span=t_end + d["preview_s"] if t_end > 0 else None)
+
+
+def _tracker(d, knots, speeds, cfg, vsub, m_eq):
+    """The speed-tracking driver with gains ``d`` on the target (knots [s], speeds [m/s])."""
+    sub = cycle_tracker.build(d, knots, speeds, m_eq=m_eq, vehicle=_road_load(cfg, vsub))
+    return sub, [("driver.gas", "powertrain.gas"), ("driver.brake", "powertrain.brake"),
+                 (f"{vsub.name}.V", "driver.V")]
+
+
+def _driver_cycle(cyc, cfg, sc, vsub, m_eq):
     knots = cyc.t - cyc.t[0]
-    sub = cycle_tracker.build(d, knots, cyc.v, m_eq=m_eq, vehicle=_road_load(cfg, vsub))
-    conns = [("driver.gas", "powertrain.gas"), ("driver.brake", "powertrain.brake"),
-             (f"{vsub.name}.V", "driver.V")]
-    return sub, conns, cyc, knots
+    return *_tracker(cfg["driver"], knots, cyc.v, cfg, vsub, m_eq), cyc, knots
 
 
-def _driver_speed(cfg, sc, vsub, m_eq):
-    """The speed-tracking driver on the target of the ``[speed]`` section: v0 until
+def _read_speed(cfg, sc):
+    """The target of the ``[speed]`` section as (knots [s], speeds [m/s]): v0 until
     ramp_start_s, then rising (or falling) at accel_mps2 to v_end_mps and held."""
     d = cfg["speed"]
     t_end = cfg["scenario"]["t_end_s"]
@@ -127,10 +140,13 @@ def _driver_speed(cfg, sc, vsub, m_eq):
         speeds = np.r_[v0, v0 + a * (ramp - t1), v1]
         keep = np.r_[True, np.diff(knots) > 0.0]      # no hold before the ramp when it starts at 0
         knots, speeds = knots[keep], speeds[keep]
-    sub = cycle_tracker.build(d, knots, speeds, m_eq=m_eq, vehicle=_road_load(cfg, vsub))
-    conns = [("driver.gas", "powertrain.gas"), ("driver.brake", "powertrain.brake"),
-             (f"{vsub.name}.V", "driver.V")]
-    return sub, conns, None, knots
+    return knots, speeds
+
+
+def _driver_speed(target, cfg, sc, vsub, m_eq):
+    """The speed-tracking driver on the target of :func:`_read_speed`."""
+    knots, speeds = target
+    return *_tracker(cfg["speed"], knots, speeds, cfg, vsub, m_eq), None, knots
 
 
 #: the speed-tracking driver on a constant or ramping target: the cycle driver's gains
@@ -143,10 +159,15 @@ SPEED_SCHEMA = Schema("speed", [
 ], doc="speed-tracking PI driver on a constant or ramping target speed")
 
 DRIVERS = {
-    "pedals": (pedal_schedule.SCHEMA, _driver_pedals),
-    "cycle": (cycle_tracker.SCHEMA, _driver_cycle),
-    "speed": (SPEED_SCHEMA, _driver_speed),
+    "pedals": (pedal_schedule.SCHEMA, _read_pedals, _driver_pedals),
+    "cycle": (cycle_tracker.SCHEMA, _read_cycle, _driver_cycle),
+    "speed": (SPEED_SCHEMA, _read_speed, _driver_speed),
 }
+"""Drivers: name -> (schema, read(cfg, scenario) -> the driver's input table, checked,
+build(table, cfg, scenario, vehicle subsystem, equivalent mass [kg]) -> (subsystem,
+connections, cycle or None, the table's times [s])). The table is read before any
+model is built: a bad row is then refused before anything is compiled. A reader of
+a driver without a length of its own (no cycle) refuses scenario.t_end_s = 0."""
 
 COMMON = {s.section: s for s in (SCENARIO, SOLVER, COUPLING, OUTPUT, *powertrain.SCHEMAS)}
 
@@ -306,16 +327,13 @@ def _build(sc: Scenario) -> Model:
     top = cfg["scenario"]
     if top["component"]:
         return _build_component(sc, cfg)
+    _, read_input, build_driver = DRIVERS[top["driver"]]
+    table = read_input(cfg, sc)
     vsub, vconns, r_wheel, m_eq, extra = VEHICLE_MODELS[top["vehicle_model"]][1](cfg, sc)
     pt = powertrain.build(cfg, wheel_radius=r_wheel)
-    dsub, dconns, cyc, knots = DRIVERS[top["driver"]][1](cfg, sc, vsub, m_eq)
+    dsub, dconns, cyc, knots = build_driver(table, cfg, sc, vsub, m_eq)
     asm = Assembly([vsub, pt, dsub, *extra], vconns + dconns)
-    t_end = top["t_end_s"]
-    if t_end == 0.0:
-        if cyc is None:
-            raise ConfigError("t_end_s must be > 0 for a pedal schedule", key="scenario.t_end_s",
-                              allowed="(0, inf) s")
-        t_end = cyc.duration
+    t_end = top["t_end_s"] or cyc.duration   # only a cycle has a length of its own (the readers check)
     check_span(sc, cfg, t_end, asm, from_cycle=top["t_end_s"] == 0.0)
     t_eval = _output_times(t_end, top["output_step_s"])
     roles = dict(vehicle=vsub.name, powertrain=pt.name, driver=dsub.name, **{s.name: s.name for s in extra})
