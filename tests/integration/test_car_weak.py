@@ -17,7 +17,7 @@ SC = "car-full-throttle"
 # Integration error far below the coupling error: at these settings V(10 s) of the
 # tight run differs from one at rtol 1e-11 by 1e-8 m/s. At the default tolerances
 # every restart of a unit's integrator (one per macro step where an input jumps)
-# adds up to its absolute tolerance (0.1 A on the armature current), which hides
+# adds up to its absolute tolerance (30 mA on the armature current), which hides
 # the coupling error at small macro steps.
 ACCURATE = ["solver.rtol=1e-9", "solver.atol=0.01"]
 

@@ -130,5 +130,7 @@ def build(m: dict, *, name: str = "motor") -> Subsystem:
         x0=np.array([m["Ia0_A"], m["If0_A"], 0.0, 0.0]), derivatives=derivatives, outputs_fn=outputs,
         outputs_derivatives_fn=outputs_derivatives, feedthrough=("wm",),
         depends={o: () for o in OUTPUTS if o != "Ui"}, quadrature=STATES[2:],
-        # absolute tolerance scales: 0.1 A, 1 mA field, 1 J
-        atol=np.array([1e-1, 1e-3, 1.0, 1.0]), meta=dict(energy=ENERGY))
+        # absolute tolerance scales: 30 mA armature (at 0.1 A the current's error per step
+        # booked up to 9e-5 of the throughput on UDDS with the rolling tyre's longer
+        # steps), 1 mA field, 1 J
+        atol=np.array([3e-2, 1e-3, 1.0, 1.0]), meta=dict(energy=ENERGY))

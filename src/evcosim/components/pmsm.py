@@ -320,5 +320,5 @@ def build(m: dict, *, name: str = "motor") -> Subsystem:
         name=name, states=STATES, inputs=INPUTS, outputs=OUTPUTS, units=UNITS, params=machine_params(m),
         x0=np.zeros(3), derivatives=derivatives, outputs_fn=outputs, outputs_derivatives_fn=outputs_derivatives,
         quadrature=("E_cu",),
-        # absolute tolerance scales: 0.1 A, 1 J
-        atol=np.array([1e-1, 1e-1, 1.0]), meta=dict(energy=ENERGY))
+        # absolute tolerance scales: 30 mA (as the DC machine's armature), 1 J
+        atol=np.array([3e-2, 3e-2, 1.0]), meta=dict(energy=ENERGY))

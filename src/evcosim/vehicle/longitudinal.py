@@ -40,6 +40,21 @@ Power:
 every term is integrated as an energy state (J) for the energy audit. The 3D
 multibody car replaces this model with the same inputs and outputs.
 
+Rolling without slip (``tyre = "rolling"``), for energy studies: the driven wheels
+turn at :math:`\omega = V / r`, so the spin state, the slip and the adhesion limit
+go; every inertia is reflected to the car,
+
+.. math::
+
+    m_e \frac{dV}{dt} = \frac{T_{axle} - T_{bf}\, \mathrm{sg}(V)}{r} - F_{aero} - F_{roll}
+        - F_{grade} - F_{brake,rear}, \qquad m_e = m + \frac{4 J_{wheel} + J_{driveline}}{r^2}
+
+with the power balance :math:`T_{axle} V / r = d(m_e V^2/2 + m g s \sin\theta)/dt +
+F_{aero} V + F_{roll} V + T_{bf} \mathrm{sg}(V) V / r + F_{br} V`. This is the road
+load of backward-facing tools (FASTSim, ADVISOR); the wheel-slip mode it removes is
+the fastest mechanical mode of the slip model, and with it the integrator's
+smallest steps on a cycle.
+
 Defaults: a documented mid-size front-wheel-drive car (1500 kg, Cx 0.30, Af
 2.2 m^2, f0 0.012); wheel radius 0.437264 m, the reference study's value.
 """
@@ -69,7 +84,14 @@ SCHEMA = Schema("vehicle", [
           lo=0.0, lo_open=True),
     Param("brake_w_eps_radps", 0.5, "rad/s", "regularisation speed of the wheel brake sign", lo=0.0, lo_open=True),
     Param("v0_mps", 0.0, "m/s", "initial speed (wheels rolling without slip)"),
+    Param("tyre", "magic-formula", "-", "driven-wheel tyre: 'magic-formula' (a wheel-spin state, "
+          "longitudinal slip and the adhesion limit) or 'rolling' (rolling without slip: no spin "
+          "state, no adhesion limit; for energy studies)", kind="str", choices=("magic-formula", "rolling")),
 ], doc="longitudinal car")
+
+#: keys only the slip tyre reads (refused with tyre = "rolling" unless left at their defaults)
+SLIP_KEYS = ("mu", "wheelbase_m", "cg_to_front_m", "cg_height_m", "tyre_B", "tyre_C", "tyre_E",
+             "slip_speed_min_mps", "brake_w_eps_radps")
 
 STATES = ("s", "V", "omega_f", "E_aero", "E_roll", "E_slip", "E_brake", "E_drive")
 INPUTS = ("T_axle", "T_brake_front", "T_brake_rear")
@@ -146,11 +168,16 @@ def outputs(t, x, u, p, v):
 
 
 def build(v: dict, *, driveline_inertia: float, name: str = "vehicle") -> Subsystem:
-    """Longitudinal car from the resolved ``vehicle`` section.
+    """Longitudinal car from the resolved ``vehicle`` section, with the tyre its
+    ``tyre`` key names (:data:`TYRES`).
 
     ``driveline_inertia`` [kg m^2] is the motor rotor inertia reflected to the
     driven axle (J_motor ig^2), lumped into the driven wheels.
     """
+    return TYRES[v["tyre"]](v, driveline_inertia, name)
+
+
+def _build_slip(v: dict, driveline_inertia: float, name: str) -> Subsystem:
     theta = math.atan(v["grade_percent"] / 100.0)
     r = v["wheel_radius_m"]
     L = v["wheelbase_m"]
@@ -176,4 +203,78 @@ def build(v: dict, *, driveline_inertia: float, name: str = "vehicle") -> Subsys
                      params=p, x0=x0, derivatives=derivatives, outputs_fn=outputs,
                      quadrature=tuple(s for s in STATES if s.startswith("E_")), atol=atol,
                      meta=dict(energy=ENERGY, m_translational_kg=p[MT], J_driven_axle_kgm2=p[JF], grade_rad=theta,
-                               event_actions={}))
+                               event_actions={}, layout="magic-formula tyre: the driven axle spins (s, V, omega_f)"))
+
+
+# ---- rolling without slip -------------------------------------------------------------
+STATES_ROLLING = ("s", "V", "E_aero", "E_roll", "E_brake", "E_drive")
+OUTPUTS_ROLLING = ("V", "speed_kmh", "omega_axle", "s", "F_aero", "F_roll", "F_grade", "E_kin", "E_pot")
+ENERGY_ROLLING = tuple(e for e in ENERGY if e[2] != "E_slip")
+
+
+@njit(cache=True, inline="always")
+def _rolling_forces(x, u, p):
+    """(F_aero, F_roll, F_grade, F_brake_rear, sg(V)) [N, N, N, N, -]."""
+    V = x[1]
+    sgv = math.tanh(V / p[VEPS])
+    Fa = 0.5 * p[RHO_CXA] * V * abs(V)
+    Fr = (p[F0] + p[FV] * abs(V) ** p[FVN]) * p[M] * p[G] * p[COS_T] * sgv
+    Fg = p[M] * p[G] * p[SIN_T]
+    return Fa, Fr, Fg, u[2] / p[R] * sgv, sgv
+
+
+@njit(cache=True, inline="always")
+def rolling_derivatives(t, x, u, p, dx):
+    V = x[1]
+    Fa, Fr, Fg, Fbr, sgv = _rolling_forces(x, u, p)
+    Fbf = u[1] * sgv / p[R]
+    dx[0] = V
+    dx[1] = (u[0] / p[R] - Fbf - Fa - Fr - Fg - Fbr) / p[MT]
+    dx[2] = Fa * V
+    dx[3] = Fr * V
+    dx[4] = (Fbf + Fbr) * V
+    dx[5] = u[0] * V / p[R]
+
+
+@njit(cache=True, inline="always")
+def rolling_outputs(t, x, u, p, v):
+    s, V = x[0], x[1]
+    Fa, Fr, Fg, Fbr, sgv = _rolling_forces(x, u, p)
+    v[0] = V
+    v[1] = 3.6 * V
+    v[2] = V / p[R]
+    v[3] = s
+    v[4] = Fa
+    v[5] = Fr
+    v[6] = Fg
+    v[7] = 0.5 * p[MT] * V * V
+    v[8] = p[M] * p[G] * p[SIN_T] * s
+
+
+def _build_rolling(v: dict, driveline_inertia: float, name: str) -> Subsystem:
+    from ..errors import ConfigError
+    for k in SLIP_KEYS:
+        if v[k] != SCHEMA.by_key[k].default:
+            raise ConfigError(f"{v[k]!r} would be ignored: only the slip tyre (vehicle.tyre = 'magic-formula') "
+                              "reads it", key=f"vehicle.{k}",
+                              allowed=f"the default {SCHEMA.by_key[k].default!r}, or tyre = 'magic-formula'")
+    theta = math.atan(v["grade_percent"] / 100.0)
+    r = v["wheel_radius_m"]
+    p = np.zeros(20)
+    p[[M, RHO_CXA, G, F0, FV, FVN]] = (v["mass_kg"], v["air_density_kgm3"] * v["Cx"] * v["frontal_area_m2"],
+                                       v["g_mps2"], v["f0"], v["fv"], v["fv_exponent"])
+    p[[SIN_T, COS_T, R, VEPS]] = math.sin(theta), math.cos(theta), r, v["v_eps_mps"]
+    p[MT] = v["mass_kg"] + (4.0 * v["wheel_inertia_kgm2"] + driveline_inertia) / r ** 2
+    x0 = np.zeros(len(STATES_ROLLING))
+    x0[1] = v["v0_mps"]
+    atol = np.array([1e-2, 1e-4] + [1.0] * 4)   # 1 cm, 0.1 mm/s, 1 J
+    return Subsystem(name=name, states=STATES_ROLLING, inputs=INPUTS, outputs=OUTPUTS_ROLLING, units=UNITS,
+                     params=p, x0=x0, derivatives=rolling_derivatives, outputs_fn=rolling_outputs,
+                     quadrature=tuple(s for s in STATES_ROLLING if s.startswith("E_")), atol=atol,
+                     meta=dict(energy=ENERGY_ROLLING, m_translational_kg=p[MT], J_driven_axle_kgm2=0.0,
+                               grade_rad=theta, event_actions={},
+                               layout="rolling without slip: no spin state, no adhesion limit (s, V)"))
+
+
+TYRES = {"magic-formula": _build_slip, "rolling": _build_rolling}
+"""Driven-wheel tyre models: ``vehicle.tyre`` -> builder(section, driveline inertia [kg m^2], name)."""
