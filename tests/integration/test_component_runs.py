@@ -139,3 +139,24 @@ def test_the_pmsm_map_reaches_its_envelope():
         for k in (at[np.argmax(r["powertrain.Tm"][at])], at[np.argmin(r["powertrain.Tm"][at])]):
             T_env = pmsm_control.envelope(q, r["powertrain.wm"][k], r["powertrain.U_meas"][k])[0]
             assert abs(r["powertrain.Tm"][k]) == pytest.approx(T_env, rel=0.01), s
+
+
+def test_the_efficiency_map_machine_on_the_dynamometer_gives_back_its_map():
+    """motor = "map" on the dynamometer: the efficiency measured at the battery's
+    terminals (the bus is lossless) is the file's, bilinear (SciPy's interpolator of the
+    same table), to 1e-9 at every sample; the torque at each held speed reaches the
+    file's envelope, motoring and generating."""
+    from scipy.interpolate import RegularGridInterpolator
+    from evcosim.components import motor_map
+    from evcosim.scenarios.component_runs import efficiency, envelope
+    r = simulate("motor-map", ["powertrain.motor=map", "map.n_max_rpm=11000", "map.n_speeds=6"])
+    assert r.status == "success", r.message
+    mp = motor_map.load_map("fastsim-50kw")
+    n, T, eta = efficiency(r.t, r.columns)
+    assert n.size > 1000
+    table = RegularGridInterpolator((mp["speed_rpm"], mp["torque_Nm"]), mp["efficiency"])
+    np.testing.assert_allclose(eta, table(np.column_stack([np.abs(n), np.abs(T)])), rtol=1e-9)
+    speeds, hi, lo = envelope(r.columns)
+    env = np.interp(speeds, mp["speed_rpm"], mp["torque_max_Nm"])
+    np.testing.assert_allclose(hi, env, rtol=1e-9)
+    np.testing.assert_allclose(-lo[1:], env[1:], rtol=1e-9)      # at rest the brake does not regenerate

@@ -6,7 +6,9 @@ converter on the bus is a port of two channels :math:`k`, each commanded as an
 affine function of the bus voltage, :math:`V_k = c_k + d_k U` (a pure duty command
 is :math:`(0, \alpha)`, a voltage command from a current controller :math:`(V^*, 0)`),
 its duty :math:`c_k / U + d_k` limited to :math:`[lo_k, hi_k]`, carrying the current
-:math:`I_k`, and the port has a loss :math:`P_{loss}`. The power balance of the node,
+:math:`I_k`, and the port draws a power :math:`P_{loss}` besides its channels (a
+converter's loss; all of the power of a constant-power port, such as the
+efficiency-map machine of :mod:`.motor_map`). The power balance of the node,
 
 .. math::
 

@@ -43,7 +43,8 @@ from ..coupling.tight import Assembly
 from ..errors import ConfigError
 from ..params import Param, Schema
 from ..subsystem import Subsystem
-from . import battery, bus, chopper, controllers, dc_motor, inverter, pmsm, pmsm_control, transmission
+from . import (battery, bus, chopper, controllers, dc_motor, inverter, motor_map, pmsm, pmsm_control,
+               transmission)
 
 INPUTS = ("gas", "brake", "omega_axle")
 OUTPUTS = ("T_axle", "T_brake_front", "T_brake_rear", "wm", "nm_rpm", "Tm", "Pm", "alpha", "beta",
@@ -64,14 +65,10 @@ class Drive:
     build: Callable
     doc: str
     machine: str        # the section that holds the rotor inertia J_kgm2
+    levels: tuple = ("dynamic",)   # the electrical levels it has; the first is "auto"'s
 
 
 def _dc_drive(cfg: dict, wheel_radius: float, U0: float):
-    if cfg["powertrain"]["electrical"] != "dynamic":
-        raise ConfigError(f"{cfg['powertrain']['electrical']!r} is not available for the DC machine (its "
-                          "chopper's duty sets a voltage, so its steady currents are not a closed-form "
-                          "function of the bus voltage)", key="powertrain.electrical",
-                          allowed="'dynamic' with motor = 'dc'; 'quasi-static' with motor = 'pmsm'")
     m, c, tr, ct = cfg["motor"], cfg["converter"], cfg["transmission"], cfg["controller"]
     members = [chopper.build(c), dc_motor.build(m),
                controllers.build(ct, m, tr, wheel_radius=wheel_radius)]
@@ -86,7 +83,7 @@ def _dc_drive(cfg: dict, wheel_radius: float, U0: float):
 
 def _pmsm_drive(cfg: dict, wheel_radius: float, U0: float):
     m, tr = cfg["pmsm"], cfg["transmission"]
-    quasi_static = cfg["powertrain"]["electrical"] == "quasi-static"
+    quasi_static = level(cfg) == "quasi-static"
     control = pmsm_control.build_ideal if quasi_static else pmsm_control.build
     members = [inverter.build(cfg["inverter"]), (pmsm.build_ideal if quasi_static else pmsm.build)(m),
                control(cfg["pmsm_control"], m, tr, wheel_radius=wheel_radius, U0=U0)]
@@ -103,22 +100,49 @@ def _pmsm_drive(cfg: dict, wheel_radius: float, U0: float):
     return members, conns, outputs, "inverter"
 
 
+def _map_drive(cfg: dict, wheel_radius: float, U0: float):
+    c = cfg["motor_map"]
+    mp = motor_map.load_map(c["file"])   # a bad file names itself; a bad name is placed at its key
+    members = [motor_map.build(mp), motor_map.build_control(c, mp, cfg["transmission"], wheel_radius=wheel_radius)]
+    conns = [("controller.T_ref", "motor.T_ref")]
+    outputs = dict(T_ref="controller.T_ref", P_dc="motor.P_dc", P_conv_loss="motor.P_map_loss")
+    return members, conns, outputs, "motor"
+
+
 MOTORS = {
     "dc": Drive((dc_motor.SCHEMA, chopper.SCHEMA, controllers.SCHEMA), _dc_drive,
                 "separately excited DC machine on a two-channel chopper (the reference study's)", "motor"),
     "pmsm": Drive((pmsm.SCHEMA, inverter.SCHEMA, pmsm_control.SCHEMA), _pmsm_drive,
                   "interior permanent-magnet synchronous machine on an IGBT inverter, MTPA / field weakening / "
-                  "MTPV and PI current control", "pmsm"),
+                  "MTPV and PI current control", "pmsm", ("dynamic", "quasi-static")),
+    "map": Drive((motor_map.SCHEMA,), _map_drive,
+                 "efficiency-map machine with its converter, from a data file (no electrical states)",
+                 "motor_map", ("quasi-static",)),
 }
 """Motor types: name -> :class:`Drive`."""
 
 SCHEMA = Schema("powertrain", [
     Param("motor", "dc", "-", "motor type and its converter and controllers", kind="str",
           choices=lambda: tuple(MOTORS)),
-    Param("electrical", "dynamic", "-", "the machine's currents: their transients (dynamic), or at their "
-          "steady state for the commanded torque (quasi-static: no stiff current states)", kind="str",
-          choices=("dynamic", "quasi-static")),
+    Param("electrical", "auto", "-", "the machine's currents: their transients (dynamic), or at their "
+          "steady state for the commanded torque (quasi-static: no stiff current states); auto: dynamic "
+          "where the drive has current states, quasi-static for a map", kind="str",
+          choices=("auto", "dynamic", "quasi-static")),
 ], doc="the powertrain's layout")
+
+
+def level(cfg: dict) -> str:
+    """The electrical level that runs: ``powertrain.electrical``, "auto" resolved by
+    the motor type; a level the motor type does not have is refused."""
+    drive, name = MOTORS[cfg["powertrain"]["motor"]], cfg["powertrain"]["motor"]
+    chosen = cfg["powertrain"]["electrical"]
+    if chosen == "auto":
+        return drive.levels[0]
+    if chosen not in drive.levels:
+        others = "; ".join(f"{', '.join(map(repr, d.levels))} with motor = {n!r}" for n, d in MOTORS.items())
+        raise ConfigError(f"{chosen!r} is not available for motor = {name!r} ({drive.doc})",
+                          key="powertrain.electrical", allowed=f"'auto'; {others}")
+    return chosen
 
 SCHEMAS = (SCHEMA, battery.SCHEMA, transmission.SCHEMA)
 """The sections every vehicle run reads; each motor type adds its own (``Drive.schemas``)."""
@@ -134,6 +158,7 @@ def build(cfg: dict, *, wheel_radius: float, name: str = "powertrain") -> Subsys
 
     ``wheel_radius`` [m] converts the regeneration cut-off speed to wheel speed."""
     drive = MOTORS[cfg["powertrain"]["motor"]]
+    lvl = level(cfg)
     tr = cfg["transmission"]
     bat = battery.build(cfg["battery"])
     E0 = float(bat.evaluate(0.0, bat.x0, [0.0])[1][bat.outputs.index("E0")])
@@ -147,21 +172,20 @@ def build(cfg: dict, *, wheel_radius: float, name: str = "powertrain") -> Subsys
              *((f"{conv}.{n}", f"bus.{conv}_{n}") for n in bus.PORT_IN), ("gear.wm", "motor.wm"),
              ("motor.Tm", "gear.Tm"), ("powertrain.omega_axle", "gear.omega_axle"), ("battery.E0", "bus.E0"),
              ("battery.R0", "bus.R0"), ("battery.Uoc", "bus.Uoc"), ("bus.I_batt", "battery.I")]
-    shown = dict(T_axle="gear.T_axle", wm="gear.wm", nm_rpm="gear.nm_rpm", Pm="gear.Pm", U_batt="bus.U_batt",
+    shown = {**dict(T_axle="gear.T_axle", wm="gear.wm", nm_rpm="gear.nm_rpm", Pm="gear.Pm", U_batt="bus.U_batt",
                  I_batt="bus.I_batt", P_batt="bus.P_batt", Uoc="battery.Uoc", P_chem="battery.P_chem",
                  disc="bus.disc", E_cap="battery.E_cap", T_brake_front="controller.T_brake_front",
                  T_brake_rear="controller.T_brake_rear", Tm="motor.Tm", P_conv_loss=f"{conv}.P_loss",
-                 E_mag="motor.E_mag", **outs)
+                 E_mag="motor.E_mag"), **outs}
     # the DC machine's outputs in their order, then the other drives' own
     outputs = {o: shown[o] for o in (*(o for o in OUTPUTS if o in shown), *(o for o in shown if o not in OUTPUTS))}
     asm = Assembly(members, conns, name=name, inputs=INPUTS)
-    level = cfg["powertrain"]["electrical"]
     sub = asm.as_subsystem(outputs, meta=dict(
-        motor=cfg["powertrain"]["motor"], electrical=level,
+        motor=cfg["powertrain"]["motor"], electrical=lvl,
         **{k: v for k, v in bat.meta.items() if k.startswith("pack_")},
         motor_J_kgm2=rotor_inertia(cfg), ratio=tr["ratio"], efficiency=tr["efficiency"]))
     electrical = [s for s in sub.states if s not in sub.quadrature]
-    sub.meta["layout"] = (f"{level}: {len(electrical)} electrical states ({', '.join(electrical)}) and "
+    sub.meta["layout"] = (f"{lvl}: {len(electrical)} electrical states ({', '.join(electrical)}) and "
                           f"{len(sub.quadrature)} energy integrals, from {len(members)} components "
                           f"({', '.join(s.name for s in members)})")
     return sub
