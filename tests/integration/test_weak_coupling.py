@@ -164,7 +164,9 @@ def test_iteration_nonconvergence_is_reported():
 
 @pytest.mark.parametrize("name", vehicle_scenarios())
 def test_every_built_in_scenario_runs_weakly(name):
-    extra = ["scenario.t_end_s=20"] if name == "cycle" else ["scenario.t_end_s=3"]
+    # the 3D car's first second (its weak runs in full are test_car_weak's)
+    extra = ["scenario.t_end_s=20"] if name == "cycle" else \
+        ["scenario.t_end_s=1"] if name.startswith("car") else ["scenario.t_end_s=3"]
     tight = simulate(name, extra)
     r = simulate(name, extra + weak("coupling.scheme=\"jacobi\"", "coupling.order=1",
                                      "coupling.macro_step_s=0.005"))
