@@ -27,7 +27,8 @@ def _run(runs, name, *overrides):
 @pytest.mark.parametrize("name", general_scenarios())
 def test_energy_audit_closes_on_every_built_in_scenario(runs, name):
     r = _run(runs, name)
-    assert r.status == "success", r.message
+    # a normal end: the whole run, or a stop event the scenario asks for (range: the SOC limit)
+    assert r.status == ("stopped" if name == "range" else "success"), r.message
     # the whole car and each subsystem's own balance (with the axle bond)
     au = check_audit(r, *DEFAULT_AUDIT)
     assert au["throughput_J"] > 1e5

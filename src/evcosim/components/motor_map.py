@@ -85,15 +85,31 @@ SCHEMA = Schema("motor_map", [
 
 
 # -- the map file -----------------------------------------------------------------------
+_PARSED: dict = {}   # (path, mtime, size) -> the checked map of a file already read
+
+
 def load_map(name_or_path: str, *, key: str = "motor_map.file", origin: str | None = None) -> dict:
     """The map of a built-in name or a TOML file, checked: ``speed_rpm`` (n,),
-    ``torque_Nm`` (m,), ``torque_max_Nm`` (n,), ``efficiency`` (n, m), ``source``.
-    A bad file raises ConfigError naming it, the line and the key."""
-    from ..scenarios.loader import key_lines, row_line
+    ``torque_Nm`` (m,), ``torque_max_Nm`` (n,), ``efficiency`` (n, m) (read-only
+    arrays), ``source``, ``file``. A bad file raises ConfigError naming it, the line
+    and the key. A file read before and unchanged since is not parsed again."""
     path = HERE / BUILT_IN[name_or_path] if name_or_path in BUILT_IN else Path(name_or_path)
     if name_or_path not in BUILT_IN and not path.is_file():
         raise ConfigError(f"{name_or_path!r} is neither a built-in map nor a file", key=key, source=origin,
                           allowed=f"{', '.join(BUILT_IN)}, or the path of a TOML map file")
+    st = path.stat()
+    memo = (str(path.resolve()), st.st_mtime_ns, st.st_size)
+    if memo not in _PARSED:
+        mp = _parse(path)
+        for a in mp.values():
+            if isinstance(a, np.ndarray):
+                a.setflags(write=False)
+        _PARSED[memo] = mp
+    return _PARSED[memo]
+
+
+def _parse(path: Path) -> dict:
+    from ..scenarios.loader import key_lines, row_line
     src = str(path)
     text = read_text(path, src)
     try:

@@ -31,6 +31,8 @@ class Cycle:
     t: np.ndarray      # (n,) s
     v: np.ndarray      # (n,) m/s
     source: str
+    #: the cycles a sequence drives, in order: (name, t_start [s], t_end [s]); empty for one cycle
+    segments: tuple = ()
 
     @property
     def duration(self) -> float:
@@ -68,6 +70,38 @@ def load_cycle(name_or_path: str, *, key: str = "driver.cycle", origin: str | No
         _PARSED[cache_key] = read_table(path, src, span=span)
     t, v = _PARSED[cache_key]
     return Cycle(name=name, t=t.copy(), v=v.copy(), source=src)
+
+
+def load_sequence(spec: str, repeat: int = 1, *, key: str = "driver.cycle", origin: str | None = None,
+                  span: float | None = None) -> Cycle:
+    """The cycles of ``spec`` (names or paths joined by ``+``, as "udds+hwfet") driven
+    back to back, the whole sequence ``repeat`` times: each cycle starts one of its own
+    time steps after the previous one ends (the car at rest between two cycles that
+    end and start at rest). One cycle once is :func:`load_cycle`. The result's
+    ``segments`` list each cycle driven with its times."""
+    names = [n.strip() for n in spec.split("+")]
+    if len(names) == 1 and repeat == 1:
+        return load_cycle(spec, key=key, origin=origin, span=span)
+    if any(not n for n in names):
+        raise ConfigError(f"{spec!r} has an empty name between '+'", key=key, source=origin,
+                          allowed="cycle names or CSV paths joined by '+', as 'udds+hwfet'")
+    parts = [load_cycle(n, key=key, origin=origin) for n in names]
+    ts, vs, segments, t_next = [], [], [], 0.0
+    for _ in range(repeat):
+        for c in parts:
+            t = c.t - c.t[0] + t_next
+            ts.append(t)
+            vs.append(c.v)
+            segments.append((c.name, float(t[0]), float(t[-1])))
+            t_next = float(t[-1] + (c.t[1] - c.t[0]))
+            if span is not None and t[-1] - ts[0][0] >= span:
+                break
+        else:
+            continue
+        break
+    name = "+".join(c.name for c in parts) + (f"x{repeat}" if repeat > 1 else "")
+    return Cycle(name=name, t=np.concatenate(ts), v=np.concatenate(vs), source=" + ".join(c.source for c in parts),
+                 segments=tuple(segments))
 
 
 def _decode(raw: bytes, src: str, line: int, encoding: str = "utf-8") -> str:

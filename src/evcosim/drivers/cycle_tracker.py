@@ -34,7 +34,9 @@ from ..params import Param, Schema
 from ..subsystem import Subsystem
 
 SCHEMA = Schema("driver", [
-    Param("cycle", "udds", "-", "built-in cycle (udds, hwfet, us06, wltc3b, nedc) or a CSV file path", kind="str"),
+    Param("cycle", "udds", "-", "built-in cycle (udds, hwfet, us06, wltc3b, nedc) or a CSV file path; "
+          "several joined by '+' are driven back to back (udds+hwfet)", kind="str"),
+    Param("repeat", 1, "-", "times the cycle (or the '+' sequence) is driven back to back", kind="int", lo=1),
     Param("Kp_per_s", 2.0, "1/s", "proportional gain (demanded acceleration per speed error)", lo=0.0),
     Param("Ki_per_s2", 0.5, "1/s^2", "integral gain", lo=0.0),
     Param("T_aw_s", 1.0, "s", "anti-windup back-calculation time constant", lo=0.0, lo_open=True),

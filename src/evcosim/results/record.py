@@ -188,8 +188,35 @@ def _vehicle_figures(model, t, cols) -> dict:
             figures.update(tracking_rms_kmh=float(np.sqrt(np.mean(err ** 2))),
                            tracking_max_abs_kmh=float(np.max(np.abs(err))),
                            tracking_share_outside_2kmh=float(np.mean(np.abs(err) > 2.0)))
+        if model.cycle is not None and model.cycle.segments:
+            figures.update(sequence_figures(model, t, cols))
         figures.update(handling_figures(model, t, cols))
     return figures
+
+
+def sequence_figures(model, t, cols) -> dict:
+    """Of a run over cycles back to back (``Cycle.segments``): each cycle driven, with
+    its distance, energy use at the battery's terminals and the SOC at its end (a
+    cycle the run stopped in is marked unfinished); and the range [km], the distance
+    driven when the pack reached its lower SOC limit (None if it did not)."""
+    pt, veh = model.roles["powertrain"], model.roles["vehicle"]
+    s, soc = cols[f"{veh}.s"], cols[f"{pt}.SOC"]
+    e = cols[f"{pt}.E_term_out"] - cols[f"{pt}.E_term_in"]
+    rows = []
+    segs = model.cycle.segments
+    for k, (name, t0, t1) in enumerate(segs):
+        if t0 >= t[-1]:
+            break
+        # a cycle's books run to the next one's start: the step at rest between them is its
+        t_next = segs[k + 1][1] if k + 1 < len(segs) else t1
+        i0, i1 = int(np.searchsorted(t, t0)), int(np.searchsorted(t, min(t_next, t[-1]), side="right")) - 1
+        dist = float(s[i1] - s[i0])
+        rows.append(dict(cycle=name, finished=bool(t1 <= t[-1] + 1e-9), distance_km=dist / 1e3,
+                         energy_use_Wh_per_km=float(e[i1] - e[i0]) / 3.6 / dist if dist > 1.0 else None,
+                         soc_end=float(soc[i1])))
+    b = model.config["battery"]
+    reached = soc[-1] <= b["soc_min"] + 1e-6
+    return dict(cycles_driven=rows, range_km=float(s[-1] - s[0]) / 1e3 if reached else None)
 
 
 # -- handling figures of the 3D car -------------------------------------------------

@@ -14,7 +14,7 @@ import numpy as np
 
 from ..components import powertrain
 from ..coupling.tight import Assembly
-from ..cycles import Cycle, load_cycle
+from ..cycles import Cycle, load_sequence
 from ..drivers import cycle_tracker, pedal_schedule, steering
 from ..errors import ConfigError
 from ..limits import check_table
@@ -95,8 +95,8 @@ def _read_cycle(cfg, sc):
     d = cfg["driver"]
     src, line = sc.locate("driver.cycle")
     t_end = cfg["scenario"]["t_end_s"]   # the run reads the cycle up to its end and the preview
-    return load_cycle(d["cycle"], origin=f"{src}:{line}" if line else src,
-                      span=t_end + d["preview_s"] if t_end > 0 else None)
+    return load_sequence(d["cycle"], d["repeat"], origin=f"{src}:{line}" if line else src,
+                         span=t_end + d["preview_s"] if t_end > 0 else None)
 
 
 def _tracker(d, knots, speeds, cfg, vsub, m_eq):
@@ -155,7 +155,7 @@ SPEED_SCHEMA = Schema("speed", [
     Param("accel_mps2", 0.0, "m/s^2", "rate of the target's ramp (0: held at v_mps)"),
     Param("ramp_start_s", 0.0, "s", "start of the ramp", lo=0.0),
     Param("v_end_mps", 0.0, "m/s", "target speed at the end of the ramp, held after it", lo=0.0),
-    *(p for p in cycle_tracker.SCHEMA.params if p.key != "cycle"),
+    *(p for p in cycle_tracker.SCHEMA.params if p.key not in ("cycle", "repeat")),
 ], doc="speed-tracking PI driver on a constant or ramping target speed")
 
 DRIVERS = {

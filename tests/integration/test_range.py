@@ -1,0 +1,74 @@
+"""Cycles back to back and the range scenario (UDDS and HWFET until the pack's lower
+SOC limit), against answers computed here from the cycle tables and the pack data."""
+
+import numpy as np
+import pytest
+
+from evcosim.components import battery
+from evcosim.cycles import load_cycle, load_sequence
+from evcosim.errors import ConfigError
+from evcosim.simulate import simulate
+
+
+def test_a_sequence_joins_its_cycles_one_step_apart_and_repeats():
+    u, h = load_cycle("udds"), load_cycle("hwfet")
+    seq = load_sequence("udds+hwfet", 2)
+    t_h = u.t[-1] + 1.0                          # HWFET starts one of its 1 s steps after UDDS ends
+    t_u2 = t_h + h.t[-1] + 1.0
+    expected_t = np.concatenate([u.t, h.t + t_h, u.t + t_u2, h.t + t_u2 + u.t[-1] + 1.0])
+    np.testing.assert_array_equal(seq.t, expected_t)
+    np.testing.assert_array_equal(seq.v, np.concatenate([u.v, h.v, u.v, h.v]))
+    assert [s[0] for s in seq.segments] == ["udds", "hwfet", "udds", "hwfet"]
+    assert seq.segments[1][1:] == (t_h, t_h + h.t[-1]) and seq.name == "udds+hwfetx2"
+    assert load_sequence("udds").segments == ()              # one cycle once: as before
+
+
+@pytest.mark.parametrize("spec, words", [("udds+", "empty name"), ("udds+nosuch", "nosuch")])
+def test_a_bad_sequence_is_refused(spec, words):
+    with pytest.raises(ConfigError, match=words) as e:
+        simulate("cycle", [f"driver.cycle={spec}"])
+    assert e.value.key == "driver.cycle"
+
+
+@pytest.fixture(scope="module")
+def range_run():
+    r = simulate("range")
+    assert r.status == "stopped" and "soc_min" in r.message, r.message
+    return r
+
+
+def test_the_range_ends_at_the_lower_soc_limit_having_drawn_the_ocv_integral(range_run):
+    """Whatever the path of the SOC (regeneration moves it back up), the chemical
+    energy drawn is Q int_{soc_min}^{soc0} Uoc dSOC: the closed-form integral of the
+    pack's piecewise-linear OCV table, to 1e-6."""
+    r = range_run
+    b = r.summary["parameters"]["battery"]
+    pk = battery.pack_values(b)
+    assert r["powertrain.SOC"][-1] == pytest.approx(b["soc_min"], abs=1e-8)
+    soc = np.unique(np.r_[pk["ocv_soc"], b["soc_min"], b["soc0"]])
+    soc = soc[(soc >= b["soc_min"]) & (soc <= b["soc0"])]
+    e_chem = pk["Q0_Ah"] * 3600.0 * np.trapezoid(np.interp(soc, pk["ocv_soc"], pk["ocv_V"]), soc)
+    assert r["powertrain.E_chem"][-1] == pytest.approx(e_chem, rel=1e-6)
+
+
+def test_the_cycles_driven_add_up_to_the_range(range_run):
+    """Each finished cycle's distance is the cycle table's (trapezoid of its speeds)
+    within 0.1 % (the driver's tracking); the rows add up to the range and to the
+    battery's terminal energy; the last cycle is unfinished."""
+    f = range_run.summary["figures"]
+    rows = f["cycles_driven"]
+    assert [c["cycle"] for c in rows[:4]] == ["udds", "hwfet", "udds", "hwfet"]
+    for c in rows[:-1]:
+        cyc = load_cycle(c["cycle"])
+        assert c["finished"] and c["distance_km"] == pytest.approx(np.trapezoid(cyc.v, cyc.t) / 1e3, rel=1e-3)
+    assert not rows[-1]["finished"]
+    assert sum(c["distance_km"] for c in rows) == pytest.approx(f["range_km"], rel=1e-9)
+    e = range_run["powertrain.E_term_out"][-1] - range_run["powertrain.E_term_in"][-1]
+    assert sum(c["energy_use_Wh_per_km"] * c["distance_km"] for c in rows) * 3600.0 == pytest.approx(e, rel=1e-9)
+    assert f["range_km"] == pytest.approx(f["distance_km"], rel=1e-12)
+
+
+def test_a_run_that_does_not_reach_the_limit_has_no_range():
+    r = simulate("range", ["driver.repeat=1"])
+    assert r.status == "success"
+    assert r.summary["figures"]["range_km"] is None and len(r.summary["figures"]["cycles_driven"]) == 2
