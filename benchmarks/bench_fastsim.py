@@ -30,9 +30,17 @@ from _machine import machine  # noqa: E402
 CONFIGS = {
     "dc-dynamic-slip": ("DC machine, dynamic, slip tyre (the defaults)", []),
     "dc-dynamic-rolling": ("DC machine, dynamic, rolling tyre", ["vehicle.tyre=rolling"]),
+    "dc-dynamic-rolling-1hz": ("DC machine, dynamic, rolling tyre, 1 Hz output",
+                               ["vehicle.tyre=rolling", "scenario.output_step_s=1"]),
     "pmsm-dynamic-rolling": ("PMSM, dynamic, rolling tyre", ["powertrain.motor=pmsm", "vehicle.tyre=rolling"]),
     "pmsm-qs-rolling": ("PMSM, quasi-static, rolling tyre",
                         ["powertrain.motor=pmsm", "powertrain.electrical=quasi-static", "vehicle.tyre=rolling"]),
+    "map-rolling": ("efficiency map, rolling tyre", ["powertrain.motor=map", "vehicle.tyre=rolling"]),
+    "map-rolling-1hz": ("efficiency map, rolling tyre, 1 Hz output",
+                        ["powertrain.motor=map", "vehicle.tyre=rolling", "scenario.output_step_s=1"]),
+    "map-rolling-1hz-rtol4": ("efficiency map, rolling tyre, 1 Hz, rtol 1e-4",
+                              ["powertrain.motor=map", "vehicle.tyre=rolling", "scenario.output_step_s=1",
+                               "solver.rtol=1e-4"]),
 }
 
 
@@ -52,7 +60,7 @@ def main(argv=None) -> int:
     road = build_model("cycle").config["vehicle"]
     configs = args.configs.split(",")
     print(f"machine: {machine()}; FASTSim {fastsim.__version__}")
-    print(f"{'cycle':6s} {'evcosim configuration':44s} {'FASTSim ms':>10s} {'evcosim ms':>10s} {'ratio':>6s} "
+    print(f"{'cycle':6s} {'evcosim configuration':48s} {'FASTSim ms':>10s} {'evcosim ms':>10s} {'ratio':>6s} "
           f"{'aero diff':>9s} {'roll diff':>9s} {'dist diff':>9s} {'steps':>6s}")
     for name in args.cycles.split(","):
         cyc = load_cycle(name)
@@ -76,7 +84,7 @@ def main(argv=None) -> int:
             t_ev = statistics.median(times[c])
             d = [(r[f"vehicle.{k}"][-1] - ref[q]) / ref[q] for k, q in (("E_aero", "aero"), ("E_roll", "rolling"),
                                                                           ("s", "distance"))]
-            print(f"{name:6s} {CONFIGS[c][0]:44s} {1e3 * t_fs:10.1f} {1e3 * t_ev:10.1f} {t_ev / t_fs:6.2f} "
+            print(f"{name:6s} {CONFIGS[c][0]:48s} {1e3 * t_fs:10.1f} {1e3 * t_ev:10.1f} {t_ev / t_fs:6.2f} "
                   f"{100 * d[0]:+8.3f}% {100 * d[1]:+8.3f}% {100 * d[2]:+8.3f}% {r.summary['solver']['n_steps']:6d}")
     return 0
 
