@@ -144,6 +144,7 @@ def level(cfg: dict) -> str:
                           key="powertrain.electrical", allowed=f"'auto'; {others}")
     return chosen
 
+
 SCHEMAS = (SCHEMA, battery.SCHEMA, transmission.SCHEMA)
 """The sections every vehicle run reads; each motor type adds its own (``Drive.schemas``)."""
 
@@ -172,11 +173,13 @@ def build(cfg: dict, *, wheel_radius: float, name: str = "powertrain") -> Subsys
              *((f"{conv}.{n}", f"bus.{conv}_{n}") for n in bus.PORT_IN), ("gear.wm", "motor.wm"),
              ("motor.Tm", "gear.Tm"), ("powertrain.omega_axle", "gear.omega_axle"), ("battery.E0", "bus.E0"),
              ("battery.R0", "bus.R0"), ("battery.Uoc", "bus.Uoc"), ("bus.I_batt", "battery.I")]
-    shown = {**dict(T_axle="gear.T_axle", wm="gear.wm", nm_rpm="gear.nm_rpm", Pm="gear.Pm", U_batt="bus.U_batt",
+    # every drive's outputs; a drive's own ``outs`` add to them or take their place
+    shown = dict(T_axle="gear.T_axle", wm="gear.wm", nm_rpm="gear.nm_rpm", Pm="gear.Pm", U_batt="bus.U_batt",
                  I_batt="bus.I_batt", P_batt="bus.P_batt", Uoc="battery.Uoc", P_chem="battery.P_chem",
                  disc="bus.disc", E_cap="battery.E_cap", T_brake_front="controller.T_brake_front",
                  T_brake_rear="controller.T_brake_rear", Tm="motor.Tm", P_conv_loss=f"{conv}.P_loss",
-                 E_mag="motor.E_mag"), **outs}
+                 E_mag="motor.E_mag")
+    shown.update(outs)
     # the DC machine's outputs in their order, then the other drives' own
     outputs = {o: shown[o] for o in (*(o for o in OUTPUTS if o in shown), *(o for o in shown if o not in OUTPUTS))}
     asm = Assembly(members, conns, name=name, inputs=INPUTS)
