@@ -162,3 +162,14 @@ def test_a_dynamic_level_for_the_map_is_refused():
     with pytest.raises(ConfigError, match="'quasi-static' with motor = 'map'") as e:
         simulate("full-throttle", ["powertrain.motor=map", "powertrain.electrical=dynamic"])
     assert e.value.key == "powertrain.electrical"
+
+
+def test_beyond_the_maps_top_speed_the_run_stops_with_an_error(tmp_path):
+    """A map to 2000 rpm on a 30 s full-throttle launch: the stop event ends the run where
+    the shaft passes 2000 rpm, as an error that names the map, partial results kept."""
+    from evcosim.simulate import simulate
+    path = tmp_path / "small.toml"
+    path.write_text(GOOD)
+    r = simulate("full-throttle", ["powertrain.motor=map", f"motor_map.file={path}", "scenario.t_end_s=30"])
+    assert r.status == "error" and "2000 rpm" in r.message and str(path) in r.message, r.message
+    assert r["powertrain.nm_rpm"][-1] == pytest.approx(2000.0, rel=1e-3)
