@@ -21,3 +21,17 @@ def interp1(x, xp, fp):
         return fp[n - 1]
     i = np.searchsorted(xp, x) - 1
     return fp[i] + (fp[i + 1] - fp[i]) * (x - xp[i]) / (xp[i + 1] - xp[i])
+
+
+@njit(cache=True, inline="always")
+def bracket(x, xp):
+    """(i, s): x between xp[i] and xp[i + 1] at the fraction s in [0, 1], held at the
+    ends (``xp`` increasing, at least two points): the index and weight of a linear
+    or, per axis, a bilinear interpolation."""
+    k = xp.size
+    if x <= xp[0]:
+        return 0, 0.0
+    if x >= xp[k - 1]:
+        return k - 2, 1.0
+    i = np.searchsorted(xp, x) - 1
+    return i, (x - xp[i]) / (xp[i + 1] - xp[i])

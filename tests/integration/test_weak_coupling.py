@@ -162,11 +162,11 @@ def test_iteration_nonconvergence_is_reported():
 
 # --- scenarios -----------------------------------------------------------------------
 
-@pytest.mark.parametrize("name", vehicle_scenarios())
+@pytest.mark.parametrize("name", [n for n in vehicle_scenarios() if not n.startswith("car")])
 def test_every_built_in_scenario_runs_weakly(name):
-    # the 3D car's first second (its weak runs in full are test_car_weak's)
-    extra = ["scenario.t_end_s=20"] if name == "cycle" else \
-        ["scenario.t_end_s=1"] if name.startswith("car") else ["scenario.t_end_s=3"]
+    """Every built-in vehicle scenario but the 3D car's (whose weak runs are
+    test_car_weak's, from the same partition) runs weakly and within 1 % of tight."""
+    extra = ["scenario.t_end_s=20"] if name == "cycle" else ["scenario.t_end_s=3"]
     tight = simulate(name, extra)
     r = simulate(name, extra + weak("coupling.scheme=\"jacobi\"", "coupling.order=1",
                                      "coupling.macro_step_s=0.005"))

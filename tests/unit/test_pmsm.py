@@ -131,6 +131,6 @@ def test_the_quasi_static_drive_uses_the_dynamic_drives_energy_on_udds():
 
 def test_the_dc_machine_has_no_quasi_static_level():
     from evcosim.errors import ConfigError
-    with pytest.raises(ConfigError, match="not available for the DC machine") as e:
+    with pytest.raises(ConfigError, match="not available for motor = 'dc'") as e:
         simulate("full-throttle", ["powertrain.electrical=quasi-static"])
     assert e.value.key == "powertrain.electrical"

@@ -60,7 +60,7 @@ from pathlib import Path
 import numpy as np
 from numba import njit
 
-from .._numeric import interp1
+from .._numeric import bracket, interp1
 from ..errors import ConfigError
 from ..params import Param, Schema
 from ..subsystem import Subsystem
@@ -197,23 +197,11 @@ def envelope(p, o, wm):
 
 
 @njit(cache=True, inline="always")
-def _bracket(x, xp):
-    """(i, s): x between xp[i] and xp[i + 1] at the fraction s, held at the ends."""
-    k = xp.size
-    if x <= xp[0]:
-        return 0, 0.0
-    if x >= xp[k - 1]:
-        return k - 2, 1.0
-    i = np.searchsorted(xp, x) - 1
-    return i, (x - xp[i]) / (xp[i + 1] - xp[i])
-
-
-@njit(cache=True, inline="always")
 def efficiency(p, o, wm, Tm):
     """eta(n, |T|), bilinear in the map packed at p[o:]."""
     n, m, w, T, env, e = _grid(p, o)
-    i, s = _bracket(abs(wm), w)
-    j, r = _bracket(abs(Tm), T)
+    i, s = bracket(abs(wm), w)
+    j, r = bracket(abs(Tm), T)
     a = p[e + i * m + j]
     b = p[e + i * m + j + 1]
     c = p[e + (i + 1) * m + j]
