@@ -236,9 +236,8 @@ TERMINAL = ("E_term_out", "E_term_in")
 INPUTS = ("I",)
 OUTPUTS = ("E0", "R0", "Uoc", "SOC", "E_cap", "T_cell", "P_chem", "U_term", "P_heat")
 UNITS = dict(U0="V", SOC="-", E_chem="J", E_batt_ohmic="J", E_batt_rc="J", E_batt_dC="J", T_batt="K",
-             E_convected="J",
-             E_term_out="J", E_term_in="J", I="A", E0="V", R0="Ohm", Uoc="V", E_cap="J", T_cell="K",
-             P_chem="W", U_term="V", P_heat="W")
+             E_convected="J", E_term_out="J", E_term_in="J", I="A", E0="V", R0="Ohm", Uoc="V", E_cap="J",
+             T_cell="K", P_chem="W", U_term="V", P_heat="W")
 ENERGY = (
     ("chemical energy drawn from the cells", "state", "E_chem", -1),
     ("battery ohmic loss R0 I^2", "state", "E_batt_ohmic", 1),
@@ -270,8 +269,10 @@ def _temperature(x, p):
 
 @njit(cache=True, inline="always")
 def _cell(x, p):
-    """(offset of the R0 table, its row length, (i, a) in temperature, (j, b) in SOC,
-    the grid steps dT, dSOC, and whether T and SOC lie inside the grid)."""
+    """Where the state lies in the tables: (offset of the R0 table in ``p``, the SOC
+    and temperature breakpoints' counts ns and nt, the temperature cell and fraction
+    (i, a), the SOC cell and fraction (j, b), the cells' widths in T and SOC, whether
+    T and SOC lie inside the grid)."""
     ns, nt = int(p[P_NS]), int(p[P_NT])
     o = N_HEAD + 2 * int(p[P_N])
     soc_pts, T_pts = p[o:o + ns], p[o + ns:o + ns + nt]

@@ -87,18 +87,14 @@ def load_sequence(spec: str, repeat: int = 1, *, key: str = "driver.cycle", orig
                           allowed="cycle names or CSV paths joined by '+', as 'udds+hwfet'")
     parts = [load_cycle(n, key=key, origin=origin) for n in names]
     ts, vs, segments, t_next = [], [], [], 0.0
-    for _ in range(repeat):
-        for c in parts:
-            t = c.t - c.t[0] + t_next
-            ts.append(t)
-            vs.append(c.v)
-            segments.append((c.name, float(t[0]), float(t[-1])))
-            t_next = float(t[-1] + (c.t[1] - c.t[0]))
-            if span is not None and t[-1] - ts[0][0] >= span:
-                break
-        else:
-            continue
-        break
+    for c in parts * repeat:
+        t = c.t - c.t[0] + t_next
+        ts.append(t)
+        vs.append(c.v)
+        segments.append((c.name, float(t[0]), float(t[-1])))
+        t_next = float(t[-1] + (c.t[1] - c.t[0]))
+        if span is not None and t[-1] >= span:   # the run ends within this cycle
+            break
     name = "+".join(c.name for c in parts) + (f"x{repeat}" if repeat > 1 else "")
     return Cycle(name=name, t=np.concatenate(ts), v=np.concatenate(vs), source=" + ".join(c.source for c in parts),
                  segments=tuple(segments))

@@ -51,9 +51,9 @@ go; every inertia is reflected to the car,
 
 with the power balance :math:`T_{axle} V / r = d(m_e V^2/2 + m g s \sin\theta)/dt +
 F_{aero} V + F_{roll} V + T_{bf} \mathrm{sg}(V) V / r + F_{br} V`. This is the road
-load of backward-facing tools (FASTSim, ADVISOR); the wheel-slip mode it removes is
-the fastest mechanical mode of the slip model, and with it the integrator's
-smallest steps on a cycle.
+load of backward-facing tools (FASTSim, ADVISOR). It removes the slip model's
+fastest mechanical mode, the wheel's slip, and with it a quarter of the integrator's
+steps on UDDS.
 
 Defaults: a documented mid-size front-wheel-drive car (1500 kg, Cx 0.30, Af
 2.2 m^2, f0 0.012); wheel radius 0.437264 m, the reference study's value.
