@@ -129,3 +129,33 @@ def test_temperature_changes_the_range():
     assert math.exp(20000.0 / 8.314 * (1 / 263.15 - 1 / 298.15)) == pytest.approx(2.92, abs=0.01)
     assert cold.summary["figures"]["range_km"] < warm.summary["figures"]["range_km"]
     assert cold["powertrain.T_batt"][-1] > 263.15
+
+
+def test_a_second_rc_branch_follows_the_closed_form():
+    """R2 = 3 mOhm, C2 = 2e5 F per cell (tau2 = 600 s, against tau1 = 54 s): under a
+    constant 62 A, U_k = I R_k (1 - exp(-t / tau_k)) for both branches, the terminal
+    voltage Uoc(SOC) - U0 - U1 - R0 I, and the heat of both branches and R0 booked."""
+    I, T = 62.0, 1200.0
+    r = simulate("battery-profile", [f"profile.current=[[0, {I}], [{T}, {I}]]", "scenario.output_step_s=10",
+                                     "battery.R2_cell_ohm=0.003", "battery.C2_cell_F=2e5"], rtol=1e-9, atol=1e-6)
+    assert r.status == "success", r.message
+    b = dict(battery.SCHEMA.defaults(), R2_cell_ohm=0.003, C2_cell_F=2e5)
+    bp = battery.pack_values(b)
+    t = r.t
+    u0 = I * bp["R1"] * (1.0 - np.exp(-t / (bp["R1"] * bp["C"])))
+    tau2 = bp["R2"] * bp["C2"]
+    assert tau2 == pytest.approx(600.0, rel=1e-12)
+    u1 = I * bp["R2"] * (1.0 - np.exp(-t / tau2))
+    soc = 0.9 - I * t / (3600.0 * bp["Q0_Ah"])
+    u = np.interp(soc, bp["ocv_soc"], bp["ocv_V"]) - u0 - u1 - bp["R0"] * I
+    assert np.max(np.abs(r["battery.U1"] - u1)) < 1e-6 * I * bp["R2"]
+    assert np.max(np.abs(r["battery.U_term"] - u)) < 1e-6
+    heat2 = I * I * bp["R2"] * (t - 2 * tau2 * (1 - np.exp(-t / tau2)) + 0.5 * tau2 * (1 - np.exp(-2 * t / tau2)))
+    assert np.max(np.abs(r["battery.E_batt_rc2"] - heat2)) < 1e-6 * heat2[-1]
+    assert r.summary["energy_audit"]["relative_residual"] < 1e-7
+
+
+def test_half_a_second_branch_is_refused():
+    with pytest.raises(ConfigError, match="both R2_cell_ohm and C2_cell_F") as e:
+        simulate("battery-profile", ["battery.R2_cell_ohm=0.003"])
+    assert e.value.key == "battery.C2_cell_F"

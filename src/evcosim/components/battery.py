@@ -27,6 +27,11 @@ Power:
 chemical power out equals terminal power, ohmic and RC losses, and the change of
 the capacitor's energy, which the energy audit books.
 
+**A second RC branch** (optional, ``R2_cell_ohm`` and ``C2_cell_F`` > 0): a state
+:math:`U_1` with :math:`dU_1/dt = (I - U_1/R_2)/C_2` in series with the first, for
+the slower diffusion; the terminal voltage loses :math:`U_1` too, the heat gains
+:math:`U_1^2/R_2` and the capacitor energy :math:`C_2 U_1^2/2`.
+
 **Parameters over SOC and temperature** (optional): ``table_soc``, ``table_T_degC``
 and the cell tables ``R0_table_cell_ohm``, ``R1_table_cell_ohm``, ``C_table_cell_F``
 (one row per temperature, one value per SOC) replace the constant R0, R1 and C,
@@ -85,6 +90,8 @@ SCHEMA = Schema("battery", [
     Param("R0_cell_ohm", 0.009, "Ohm", "cell ohmic resistance", lo=0.0),
     Param("R1_cell_ohm", 0.0015, "Ohm", "cell charge-transfer + diffusion resistance", lo=0.0, lo_open=True),
     Param("C_cell_F", 3.6e4, "F", "cell double-layer capacitance", lo=0.0, lo_open=True),
+    Param("R2_cell_ohm", 0.0, "Ohm", "cell resistance of a second RC branch (0: none)", lo=0.0),
+    Param("C2_cell_F", 0.0, "F", "cell capacitance of the second RC branch", lo=0.0),
     Param("Q_cell_Ah", 31.0, "Ah", "cell capacity", lo=0.0, lo_open=True),
     Param("U_nominal_cell_V", 3.7, "V", "cell nominal voltage (information)", lo=0.0),
     Param("n_series", 88, "-", "cells in series", kind="int", lo=1),
@@ -159,8 +166,13 @@ def pack_values(b: dict, *, source=None) -> dict:
         raise ConfigError(f"soc0 {b['soc0']} outside [soc_min, soc_max] = [{b['soc_min']}, {b['soc_max']}]",
                           key="battery.soc0", source=source)
     ns, npar = b["n_series"], b["n_parallel"]
+    if (b["R2_cell_ohm"] > 0.0) != (b["C2_cell_F"] > 0.0):
+        k = "C2_cell_F" if b["R2_cell_ohm"] > 0.0 else "R2_cell_ohm"
+        raise ConfigError("the second RC branch needs both R2_cell_ohm and C2_cell_F > 0", key=f"battery.{k}",
+                          source=source, allowed="both > 0 (a second branch), or both 0 (none)")
     out = dict(R0=ns * b["R0_cell_ohm"] / npar, R1=ns * b["R1_cell_ohm"] / npar,
                C=npar * b["C_cell_F"] / ns, Q0_Ah=npar * b["Q_cell_Ah"],
+               R2=ns * b["R2_cell_ohm"] / npar, C2=npar * b["C2_cell_F"] / ns,
                ocv_soc=soc, ocv_V=ns * ocv, U_nominal=ns * b["U_nominal_cell_V"],
                C_th=ns * npar * b["cell_heat_capacity_J_per_K"], hA=ns * npar * b["cell_hA_W_per_K"])
     out.update(_tables(b, source))
@@ -230,12 +242,14 @@ def soc_rate(I, Q0_Ah):
 
 # -- the subsystem -----------------------------------------------------------------------
 STATES = ("U0", "SOC", "E_chem", "E_batt_ohmic", "E_batt_rc")
+SECOND_RC = ("U1", "E_batt_rc2")
 VARYING_C = ("E_batt_dC",)
 THERMAL = ("T_batt", "E_convected")
 TERMINAL = ("E_term_out", "E_term_in")
 INPUTS = ("I",)
 OUTPUTS = ("E0", "R0", "Uoc", "SOC", "E_cap", "T_cell", "P_chem", "U_term", "P_heat")
-UNITS = dict(U0="V", SOC="-", E_chem="J", E_batt_ohmic="J", E_batt_rc="J", E_batt_dC="J", T_batt="K",
+UNITS = dict(U0="V", SOC="-", E_chem="J", E_batt_ohmic="J", E_batt_rc="J", U1="V", E_batt_rc2="J",
+             E_batt_dC="J", T_batt="K",
              E_convected="J", E_term_out="J", E_term_in="J", I="A", E0="V", R0="Ohm", Uoc="V", E_cap="J",
              T_cell="K", P_chem="W", U_term="V", P_heat="W")
 ENERGY = (
@@ -244,15 +258,16 @@ ENERGY = (
     ("battery RC-branch loss U0^2/R1", "state", "E_batt_rc", 1),
     ("battery capacitor energy change", "delta", "E_cap", 1),
 )
+SECOND_RC_ENERGY = (("battery second RC-branch loss U1^2/R2", "state", "E_batt_rc2", 1),)
 VARYING_C_ENERGY = (("battery capacitance change -int U0^2/2 dC/dt", "state", "E_batt_dC", 1),)
 TERMINAL_ENERGY = (
     ("bond: terminal energy delivered (discharge)", "state", "E_term_out", 1),
     ("bond: terminal energy taken back (charge)", "state", "E_term_in", -1),
 )
-# P_I_DC, P_I_T, P_I_TERM: the positions of the optional states (-1: absent)
+# P_I_U1, P_I_DC, P_I_T, P_I_TERM: the positions of the optional states (-1: absent)
 (P_R0, P_R1, P_C, P_Q0, P_SOC_MIN, P_SOC_MAX, P_N, P_I_T, P_I_TERM, P_T0, P_TAMB, P_CTH, P_HA,
- P_NS, P_NT, P_I_DC) = range(16)
-N_HEAD = 16
+ P_NS, P_NT, P_I_DC, P_I_U1, P_R2, P_C2) = range(19)
+N_HEAD = 19
 SOC_MARGIN = 1e-9
 
 
@@ -323,18 +338,26 @@ def _rates(x, u, p, uoc, dx):
     dx[2] = uoc * I
     dx[3] = R0 * I * I
     dx[4] = U0 * U0 / R1
+    heat = dx[3] + dx[4]
+    U1 = 0.0
+    if p[P_I_U1] >= 0.0:
+        k = int(p[P_I_U1])
+        U1 = x[k]
+        dx[k] = rc_rate(I, U1, p[P_R2], p[P_C2])
+        dx[k + 1] = U1 * U1 / p[P_R2]
+        heat += dx[k + 1]
     dT = 0.0
     if p[P_I_T] >= 0.0:
         k = int(p[P_I_T])
         q = p[P_HA] * (x[k] - p[P_TAMB])
-        dT = (dx[3] + dx[4] - q) / p[P_CTH]
+        dT = (heat - q) / p[P_CTH]
         dx[k] = dT
         dx[k + 1] = q
     if p[P_I_DC] >= 0.0:   # U0 C dU0/dt = d(C U0^2 / 2)/dt - U0^2 / 2 dC/dt: the second term booked
         dx[int(p[P_I_DC])] = -0.5 * U0 * U0 * _capacitance_rate(x, p, dx[1], dT)
     if p[P_I_TERM] >= 0.0:   # the terminal energy, discharge and charge
         k = int(p[P_I_TERM])
-        P = (uoc - U0 - R0 * I) * I
+        P = (uoc - U0 - U1 - R0 * I) * I
         dx[k] = max(P, 0.0)
         dx[k + 1] = max(-P, 0.0)
 
@@ -348,15 +371,23 @@ def derivatives(t, x, u, p, dx):
 def outputs(t, x, u, p, v):
     uoc = _uoc(x, p)
     R0, R1, C = _circuit(x, p)
-    v[0] = uoc - x[0]
+    U = x[0]
+    E_cap = 0.5 * C * x[0] * x[0]
+    heat = R0 * u[0] * u[0] + x[0] * x[0] / R1
+    if p[P_I_U1] >= 0.0:
+        U1 = x[int(p[P_I_U1])]
+        U += U1
+        E_cap += 0.5 * p[P_C2] * U1 * U1
+        heat += U1 * U1 / p[P_R2]
+    v[0] = uoc - U
     v[1] = R0
     v[2] = uoc
     v[3] = x[1]
-    v[4] = 0.5 * C * x[0] * x[0]
+    v[4] = E_cap
     v[5] = _temperature(x, p)
     v[6] = uoc * u[0]
-    v[7] = uoc - x[0] - R0 * u[0]
-    v[8] = R0 * u[0] * u[0] + x[0] * x[0] / R1
+    v[7] = uoc - U - R0 * u[0]
+    v[8] = heat
 
 
 @njit(cache=True, inline="always")
@@ -382,16 +413,17 @@ def build(b: dict, *, name: str = "battery", terminal_energy: bool = False) -> S
     thermal = bool(b["thermal"])
     bp = pack_values(b)
     varying = bp["table_soc"].size > 0
-    states = STATES + (VARYING_C if varying else ()) + (THERMAL if thermal else ()) + \
-        (TERMINAL if terminal_energy else ())
+    second = bp["R2"] > 0.0
+    states = STATES + (SECOND_RC if second else ()) + (VARYING_C if varying else ()) + \
+        (THERMAL if thermal else ()) + (TERMINAL if terminal_energy else ())
     T0 = b["T0_degC"] + 273.15
     head = np.zeros(N_HEAD)
     head[[P_R0, P_R1, P_C, P_Q0, P_SOC_MIN, P_SOC_MAX, P_N]] = (bp["R0"], bp["R1"], bp["C"], bp["Q0_Ah"],
                                                               b["soc_min"], b["soc_max"], bp["ocv_soc"].size)
     where = lambda q: states.index(q) if q in states else -1  # noqa: E731
-    head[[P_I_T, P_I_TERM, P_I_DC, P_T0, P_TAMB, P_CTH, P_HA, P_NS, P_NT]] = (
-        where("T_batt"), where("E_term_out"), where("E_batt_dC"), T0, b["T_ambient_degC"] + 273.15, bp["C_th"],
-        bp["hA"], bp["table_soc"].size, bp["table_T"].size)
+    head[[P_I_T, P_I_TERM, P_I_DC, P_I_U1, P_T0, P_TAMB, P_CTH, P_HA, P_NS, P_NT, P_R2, P_C2]] = (
+        where("T_batt"), where("E_term_out"), where("E_batt_dC"), where("U1"), T0, b["T_ambient_degC"] + 273.15,
+        bp["C_th"], bp["hA"], bp["table_soc"].size, bp["table_T"].size, bp["R2"], bp["C2"])
     tables = [bp["table_soc"], bp["table_T"]] + ([bp[f"{q}_table"].ravel() for q in ("R0", "R1", "C")]
                                                  if bp["table_soc"].size else [])
     x0 = np.zeros(len(states))
@@ -408,8 +440,9 @@ def build(b: dict, *, name: str = "battery", terminal_energy: bool = False) -> S
         event_names=("soc_min", "soc_max"),
         event_messages=(f"SOC reached soc_min = {b['soc_min']}", f"SOC reached soc_max = {b['soc_max']}"),
         # absolute tolerance scales: 10 mV, 1e-8 SOC, 1 J, 1 mK
-        atol=np.array([1e-2, 1e-8] + [1e-3 if q == "T_batt" else 1.0 for q in states[2:]]),
-        meta=dict(energy=ENERGY + (VARYING_C_ENERGY if varying else ()) + (TERMINAL_ENERGY if terminal_energy else ()),
+        atol=np.array([1e-2, 1e-8] + [1e-3 if q == "T_batt" else 1e-2 if q == "U1" else 1.0 for q in states[2:]]),
+        meta=dict(energy=ENERGY + (SECOND_RC_ENERGY if second else ()) + (VARYING_C_ENERGY if varying else ()) +
+                  (TERMINAL_ENERGY if terminal_energy else ()),
                   event_actions=dict(soc_min=stop, soc_max=stop), **pack_figures(bp)))
 
 
