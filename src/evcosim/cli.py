@@ -26,6 +26,7 @@ SUMMARY_ROWS = [
     ("soc_initial", "SOC initial", "-"), ("soc_final", "SOC final", "-"),
     ("energy_use_Wh_per_km", "energy use (battery, net)", "Wh/km"),
     ("regenerated_energy_kWh", "regenerated energy", "kWh"),
+    ("range_km", "range (to the lower SOC limit)", "km"),
     ("tracking_rms_kmh", "tracking error RMS", "km/h"),
     ("tracking_share_outside_2kmh", "time outside +-2 km/h", "share"),
     # the 3D car's handling figures (results/handling.py), where the run defines them
@@ -61,6 +62,10 @@ def print_summary(summary: dict, out=None):
         if key in fig:
             print(f"  {label:<28} {_fmt(fig[key]):>12} {unit if fig[key] is not None else ''}".rstrip(),
                   file=out)
+    for c in fig.get("cycles_driven", []):
+        e = c["energy_use_Wh_per_km"]
+        print(f"  {c['cycle'] + ('' if c['finished'] else ' (unfinished)'):<28} {c['distance_km']:>8.2f} km "
+              f"{'-' if e is None else f'{e:.1f}':>9} Wh/km, SOC {c['soc_end']:.3f} at its end", file=out)
     au = summary.get("energy_audit", {})
     if au:
         print(f"  {'energy audit residual':<28} {au['relative_residual']:>12.2e} of "

@@ -72,3 +72,11 @@ def test_a_run_that_does_not_reach_the_limit_has_no_range():
     r = simulate("range", ["driver.repeat=1"])
     assert r.status == "success"
     assert r.summary["figures"]["range_km"] is None and len(r.summary["figures"]["cycles_driven"]) == 2
+
+
+def test_the_command_line_prints_the_range_and_each_cycle(tmp_path, capsys):
+    from evcosim.cli import main
+    assert main(["run", "range", "--out", str(tmp_path / "r")]) == 0
+    out = capsys.readouterr().out
+    assert "range (to the lower SOC limit)" in out and "103.7 km" in out
+    assert out.count("udds ") >= 4 and "hwfet (unfinished)" in out
