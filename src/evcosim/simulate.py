@@ -167,6 +167,9 @@ def _assemble(model, sol, method, coupling, t0) -> Result:
     if model.cycle is not None and summary["figures"]:
         from .drivers.cycle_tracker import tracking_warnings
         summary["warnings"] += tracking_warnings(model.cycle.t, model.cycle.v, summary["figures"], model.t_end)
+    if "powertrain" in model.roles:
+        from .components.bms import derating_warnings
+        summary["warnings"] += derating_warnings(sol.t, cols, model.roles["powertrain"])
     res = summary["energy_audit"].get("relative_residual", 0.0)
     if res > AUDIT_WARNING:
         summary["warnings"].append(

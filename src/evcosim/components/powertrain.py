@@ -43,7 +43,7 @@ from ..coupling.tight import Assembly
 from ..errors import ConfigError
 from ..params import Param, Schema
 from ..subsystem import Subsystem
-from . import (battery, bus, chopper, controllers, dc_motor, inverter, motor_map, pmsm, pmsm_control,
+from . import (battery, bms, bus, chopper, controllers, dc_motor, inverter, motor_map, pmsm, pmsm_control,
                transmission)
 
 INPUTS = ("gas", "brake", "omega_axle")
@@ -145,7 +145,7 @@ def level(cfg: dict) -> str:
     return chosen
 
 
-SCHEMAS = (SCHEMA, battery.SCHEMA, transmission.SCHEMA)
+SCHEMAS = (SCHEMA, battery.SCHEMA, transmission.SCHEMA, bms.SCHEMA)
 """The sections every vehicle run reads; each motor type adds its own (``Drive.schemas``)."""
 
 
@@ -166,9 +166,16 @@ def build(cfg: dict, *, wheel_radius: float, name: str = "powertrain") -> Subsys
     members, conns, outs, conv = drive.build(cfg, wheel_radius, E0)
     # the energy audit lists the members' terms in this order: source first
     members = [bat, *members, transmission.build(tr), bus.build((conv,))]
+    # the gas to the controller, through the battery management if it sets a limit
+    gas = [("powertrain.gas", "controller.gas")]
+    if bms.active(cfg["bms"]):
+        members.append(bms.build(cfg["bms"], cfg["battery"], U0=E0))
+        gas = [("powertrain.gas", "bms.gas"), ("bms.gas_out", "controller.gas"), ("battery.SOC", "bms.SOC"),
+               ("bus.U_batt", "bms.U_batt"), ("bus.I_batt", "bms.I_batt")]
+        outs = dict(outs, derate="bms.derate")
     # what every drive has: the pedals and speeds to its controller, the gear between
     # its motor and the axle, its converter a port of the bus, the pack on the bus
-    conns = [("powertrain.gas", "controller.gas"), ("powertrain.brake", "controller.brake"),
+    conns = [*gas, ("powertrain.brake", "controller.brake"),
              ("powertrain.omega_axle", "controller.omega_axle"), ("gear.wm", "controller.wm"), *conns,
              *((f"{conv}.{n}", f"bus.{conv}_{n}") for n in bus.PORT_IN), ("gear.wm", "motor.wm"),
              ("motor.Tm", "gear.Tm"), ("powertrain.omega_axle", "gear.omega_axle"), ("battery.E0", "bus.E0"),
