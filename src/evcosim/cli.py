@@ -26,7 +26,8 @@ SUMMARY_ROWS = [
     ("soc_initial", "SOC initial", "-"), ("soc_final", "SOC final", "-"),
     ("energy_use_Wh_per_km", "energy use (battery, net)", "Wh/km"),
     ("regenerated_energy_kWh", "regenerated energy", "kWh"),
-    ("range_km", "range (to the lower SOC limit)", "km"),
+    ("range_km", "range", "km"),
+    ("range_end", "range ended by", ""),
     ("tracking_rms_kmh", "tracking error RMS", "km/h"),
     ("tracking_share_outside_2kmh", "time outside +-2 km/h", "share"),
     # the 3D car's handling figures (results/handling.py), where the run defines them

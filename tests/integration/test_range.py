@@ -72,11 +72,36 @@ def test_a_run_that_does_not_reach_the_limit_has_no_range():
     r = simulate("range", ["driver.repeat=1"])
     assert r.status == "success"
     assert r.summary["figures"]["range_km"] is None and len(r.summary["figures"]["cycles_driven"]) == 2
+    assert r.summary["figures"]["range_end"] is None
 
 
 def test_the_command_line_prints_the_range_and_each_cycle(tmp_path, capsys):
     from evcosim.cli import main
     assert main(["run", "range", "--out", str(tmp_path / "r")]) == 0
     out = capsys.readouterr().out
-    assert "range (to the lower SOC limit)" in out and "103.7 km" in out
+    assert "range" in out and "103.7 km" in out and "soc_min" in out
     assert out.count("udds ") >= 4 and "hwfet (unfinished)" in out
+
+
+def test_the_trace_criterion_finds_the_first_five_seconds_five_kmh_below():
+    from evcosim.results.record import trace_lost_at
+    t = np.arange(0.0, 100.0, 0.5)
+    target = np.full(t.size, 50.0)
+    speed = target.copy()
+    speed[(t >= 10) & (t < 14)] = 44.0            # 4 s below: not yet lost
+    speed[t >= 30] = 44.9                         # lost from 30 s: 5 s later
+    assert trace_lost_at(t, speed, target) == 35.0
+    assert trace_lost_at(t, target - 4.9, target) is None
+
+
+def test_with_soc_derating_the_range_ends_where_the_car_loses_the_trace(range_run):
+    """bms.soc_derate_start = 0.2: the car slows as the pack nears its limit, so the
+    range ends where it has run more than 5 km/h below the trace for 5 s, before the
+    SOC limit's range without derating; the columns confirm the 5 s below."""
+    r = simulate("range", ["bms.soc_derate_start=0.2"])
+    f = r.summary["figures"]
+    assert f["range_end"] == "trace" and f["range_km"] < range_run.summary["figures"]["range_km"]
+    i = int(np.argmin(np.abs(r["vehicle.s"] - r["vehicle.s"][0] - 1e3 * f["range_km"])))
+    last5 = (r.t > r.t[i] - 5.0) & (r.t <= r.t[i])
+    assert np.all(r["vehicle.V"][last5] * 3.6 < r["driver.v_target"][last5] * 3.6 - 5.0)
+    assert r["powertrain.SOC"][i] < 0.2

@@ -194,11 +194,32 @@ def _vehicle_figures(model, t, cols) -> dict:
     return figures
 
 
+#: the range ends where the car falls this far below the trace for this long
+TRACE_LOSS_KMH, TRACE_LOSS_S = 5.0, 5.0
+
+
+def trace_lost_at(t, speed_kmh, target_kmh) -> float | None:
+    """The first time [s] the car has been more than ``TRACE_LOSS_KMH`` below the
+    trace for ``TRACE_LOSS_S`` on end, or None."""
+    below = speed_kmh < target_kmh - TRACE_LOSS_KMH
+    start = None
+    for i in range(t.size):
+        if below[i]:
+            start = t[i] if start is None else start
+            if t[i] - start >= TRACE_LOSS_S:
+                return float(t[i])
+        else:
+            start = None
+    return None
+
+
 def sequence_figures(model, t, cols) -> dict:
     """Of a run over cycles back to back (``Cycle.segments``): each cycle driven, with
     its distance, energy use at the battery's terminals and the SOC at its end (a
-    cycle the run stopped in is marked unfinished); and the range [km], the distance
-    driven when the pack reached its lower SOC limit (None if it did not)."""
+    cycle the run stopped in is marked unfinished); the range [km], the distance
+    driven when the pack reached its lower SOC limit or, earlier, when the car could
+    no longer follow the trace (``trace_lost_at``), None if neither happened; and
+    which of the two ended it (``range_end``)."""
     pt, veh = model.roles["powertrain"], model.roles["vehicle"]
     s, soc = cols[f"{veh}.s"], cols[f"{pt}.SOC"]
     e = cols[f"{pt}.E_term_out"] - cols[f"{pt}.E_term_in"]
@@ -215,8 +236,14 @@ def sequence_figures(model, t, cols) -> dict:
                          energy_use_Wh_per_km=float(e[i1] - e[i0]) / 3.6 / dist if dist > 1.0 else None,
                          soc_end=float(soc[i1])))
     b = model.config["battery"]
-    reached = soc[-1] <= b["soc_min"] + 1e-6
-    return dict(cycles_driven=rows, range_km=float(s[-1] - s[0]) / 1e3 if reached else None)
+    lost = trace_lost_at(t, cols[f"{veh}.V"] * 3.6, cols[f"{model.roles['driver']}.v_target"] * 3.6)
+    if lost is not None:
+        end, dist = "trace", float(np.interp(lost, t, s) - s[0])
+    elif soc[-1] <= b["soc_min"] + 1e-6:
+        end, dist = "soc_min", float(s[-1] - s[0])
+    else:
+        end, dist = None, None
+    return dict(cycles_driven=rows, range_km=dist / 1e3 if dist is not None else None, range_end=end)
 
 
 # -- handling figures of the 3D car -------------------------------------------------
