@@ -67,12 +67,12 @@ from ..subsystem import Subsystem
 from ..textfile import read_text
 from .bus import PORT_IN as PORT
 from .controllers import friction_brakes, regen_fade
+from .inverter import NO_LIMIT   # the duty range the bus never reaches: the port has no channels
 from .transmission import axle_torque
 
 HERE = Path(__file__).resolve().parent / "maps"
 BUILT_IN = {"fastsim-50kw": "fastsim-50kw.toml"}
 RPM = math.pi / 30.0
-NO_LIMIT = 1e9   # duty range the bus never reaches: the port has no channels
 
 SCHEMA = Schema("motor_map", [
     Param("file", "fastsim-50kw", "-", "efficiency map: a built-in name (fastsim-50kw) or a TOML file path",
