@@ -66,6 +66,7 @@ class Drive:
     doc: str
     machine: str        # the section that holds the rotor inertia J_kgm2
     levels: tuple = ("dynamic",)   # the electrical levels it has; the first is "auto"'s
+    brakes: str = ""    # the section that holds the brake blending's brake_front_share
 
 
 def _dc_drive(cfg: dict, wheel_radius: float, U0: float):
@@ -111,19 +112,22 @@ def _map_drive(cfg: dict, wheel_radius: float, U0: float):
 
 MOTORS = {
     "dc": Drive((dc_motor.SCHEMA, chopper.SCHEMA, controllers.SCHEMA), _dc_drive,
-                "separately excited DC machine on a two-channel chopper (the reference study's)", "motor"),
+                "separately excited DC machine on a two-channel chopper (the reference study's)", "motor",
+                brakes="controller"),
     "pmsm": Drive((pmsm.SCHEMA, inverter.SCHEMA, pmsm_control.SCHEMA), _pmsm_drive,
                   "interior permanent-magnet synchronous machine on an IGBT inverter, MTPA / field weakening / "
-                  "MTPV and PI current control", "pmsm", ("dynamic", "quasi-static")),
+                  "MTPV and PI current control", "pmsm", ("dynamic", "quasi-static"), "pmsm_control"),
     "map": Drive((motor_map.SCHEMA,), _map_drive,
                  "efficiency-map machine with its converter, from a data file (no electrical states)",
-                 "motor_map", ("quasi-static",)),
+                 "motor_map", ("quasi-static",), "motor_map"),
 }
 """Motor types: name -> :class:`Drive`."""
 
 SCHEMA = Schema("powertrain", [
     Param("motor", "dc", "-", "motor type and its converter and controllers", kind="str",
           choices=lambda: tuple(MOTORS)),
+    Param("driven_axle", "front", "-", "the axle the central motor drives through its gear and differential "
+          "(the longitudinal car)", kind="str", choices=("front", "rear")),
     Param("electrical", "auto", "-", "the machine's currents: their transients (dynamic), or at their "
           "steady state for the commanded torque (quasi-static: no stiff current states); auto: dynamic "
           "where the drive has current states, quasi-static for a map", kind="str",
@@ -160,6 +164,10 @@ def build(cfg: dict, *, wheel_radius: float, name: str = "powertrain") -> Subsys
     ``wheel_radius`` [m] converts the regeneration cut-off speed to wheel speed."""
     drive = MOTORS[cfg["powertrain"]["motor"]]
     lvl = level(cfg)
+    rear = cfg["powertrain"]["driven_axle"] == "rear"
+    if rear:   # the controllers blend regeneration into the driven axle's share: the rear's
+        c = cfg[drive.brakes]
+        cfg = dict(cfg, **{drive.brakes: dict(c, brake_front_share=1.0 - c["brake_front_share"])})
     tr = cfg["transmission"]
     bat = battery.build(cfg["battery"])
     E0 = float(bat.evaluate(0.0, bat.x0, [0.0])[1][bat.outputs.index("E0")])
@@ -183,8 +191,11 @@ def build(cfg: dict, *, wheel_radius: float, name: str = "powertrain") -> Subsys
     # every drive's outputs; a drive's own ``outs`` add to them or take their place
     shown = dict(T_axle="gear.T_axle", wm="gear.wm", nm_rpm="gear.nm_rpm", Pm="gear.Pm", U_batt="bus.U_batt",
                  I_batt="bus.I_batt", P_batt="bus.P_batt", Uoc="battery.Uoc", P_chem="battery.P_chem",
-                 disc="bus.disc", E_cap="battery.E_cap", T_brake_front="controller.T_brake_front",
-                 T_brake_rear="controller.T_brake_rear", Tm="motor.Tm", P_conv_loss=f"{conv}.P_loss",
+                 disc="bus.disc", E_cap="battery.E_cap",
+                 # the controllers' "front" is the driven axle
+                 T_brake_front=f"controller.T_brake_{'rear' if rear else 'front'}",
+                 T_brake_rear=f"controller.T_brake_{'front' if rear else 'rear'}", Tm="motor.Tm",
+                 P_conv_loss=f"{conv}.P_loss",
                  E_mag="motor.E_mag")
     shown.update(outs)
     # the DC machine's outputs in their order, then the other drives' own

@@ -48,7 +48,8 @@ class Model:
 
 def _vehicle_longitudinal(cfg, sc=None):
     ig = cfg["transmission"]["ratio"]
-    sub = longitudinal.build(cfg["vehicle"], driveline_inertia=powertrain.rotor_inertia(cfg) * ig ** 2)
+    sub = longitudinal.build(cfg["vehicle"], driveline_inertia=powertrain.rotor_inertia(cfg) * ig ** 2,
+                             driven_axle=cfg["powertrain"]["driven_axle"])
     conns = [("vehicle.omega_axle", "powertrain.omega_axle"), ("powertrain.T_axle", "vehicle.T_axle"),
              ("powertrain.T_brake_front", "vehicle.T_brake_front"),
              ("powertrain.T_brake_rear", "vehicle.T_brake_rear")]
@@ -56,17 +57,29 @@ def _vehicle_longitudinal(cfg, sc=None):
         sub.meta["J_driven_axle_kgm2"] / cfg["vehicle"]["wheel_radius_m"] ** 2, []
 
 
+def _front_driven_only(cfg, sc, what: str):
+    if cfg["powertrain"]["driven_axle"] != "front":
+        _refuse(sc, "powertrain.driven_axle", f"is not read by {what}",
+                "'front' (the default), or vehicle_model = 'longitudinal'")
+
+
 def _vehicle_bench(cfg, sc=None):
+    _front_driven_only(cfg, sc, "the bench (the powertrain drives a lumped load)")
     sub = bench.build(cfg["bench"], motor_inertia=powertrain.rotor_inertia(cfg), ratio=cfg["transmission"]["ratio"],
                       efficiency=cfg["transmission"]["efficiency"])
     conns = [("bench.omega_axle", "powertrain.omega_axle"), ("powertrain.T_axle", "bench.T_axle")]
     return sub, conns, cfg["bench"]["wheel_radius_m"], cfg["bench"]["mass_kg"], []
 
 
+def _vehicle_car3d(cfg, sc=None):
+    _front_driven_only(cfg, sc, "the 3D car (its car file says which wheels are driven)")
+    return car_scenario.vehicle_car3d(cfg, sc)
+
+
 VEHICLE_MODELS = {
     "longitudinal": ((longitudinal.SCHEMA,), _vehicle_longitudinal),
     "bench": ((bench.SCHEMA,), _vehicle_bench),
-    "car3d": ((car_scenario.SCHEMA, steering.SCHEMA), car_scenario.vehicle_car3d),
+    "car3d": ((car_scenario.SCHEMA, steering.SCHEMA), _vehicle_car3d),
 }
 """Vehicle models: name -> (the schemas of the sections it reads, builder(cfg, scenario)
 -> (subsystem, connections, wheel radius [m], equivalent mass [kg], other subsystems))."""

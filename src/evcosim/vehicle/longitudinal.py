@@ -40,6 +40,12 @@ Power:
 every term is integrated as an energy state (J) for the energy audit. The 3D
 multibody car replaces this model with the same inputs and outputs.
 
+Rear-wheel drive (``powertrain.driven_axle = "rear"``): the rear axle spins instead
+(the state keeps its name ``omega_f``: the driven axle's speed), its static load is
+:math:`F_{z,r} = m g \cos\theta \, l_f / L + m g \sin\theta \, h / L`, the rear
+brake torque acts on it and the front one as a force on the car; ``Fz_front``
+reports the front axle's load either way.
+
 Rolling without slip (``tyre = "rolling"``), for energy studies: the driven wheels
 turn at :math:`\omega = V / r`, so the spin state, the slip and the adhesion limit
 go; every inertia is reflected to the car,
@@ -112,7 +118,10 @@ ENERGY = (
     ("potential energy change", "delta", "E_pot", 1),
 )
 
-(M, RHO_CXA, G, F0, FV, FVN, SIN_T, COS_T, MU, R, MT, JF, LR_L, H_L, B, C, E, VLO, VEPS, WEPS) = range(20)
+# LR_L, H_L: the driven axle's static load share and the grade's transfer to it;
+# I_SPIN, I_FORCE: the brake inputs acting on the spinning (driven) axle and on the other
+(M, RHO_CXA, G, F0, FV, FVN, SIN_T, COS_T, MU, R, MT, JF, LR_L, H_L, B, C, E, VLO, VEPS, WEPS,
+ I_SPIN, I_FORCE, FRONT) = range(23)
 
 
 @njit(cache=True, inline="always")
@@ -130,8 +139,8 @@ def forces(x, u, p):
     sgv = math.tanh(V / p[VEPS])
     Fr = (p[F0] + p[FV] * abs(V) ** p[FVN]) * p[M] * p[G] * p[COS_T] * sgv
     Fg = p[M] * p[G] * p[SIN_T]
-    Fbr = u[2] / r * sgv
-    Tbf = u[1] * math.tanh(w / p[WEPS])
+    Fbr = u[int(p[I_FORCE])] / r * sgv
+    Tbf = u[int(p[I_SPIN])] * math.tanh(w / p[WEPS])
     return Fx, Fz, kappa, Fa, Fr, Fg, Fbr, Tbf
 
 
@@ -159,7 +168,7 @@ def outputs(t, x, u, p, v):
     v[3] = s
     v[4] = kappa
     v[5] = Fx
-    v[6] = Fz
+    v[6] = Fz if p[FRONT] != 0.0 else max(p[M] * p[G] * p[COS_T] - Fz, 0.0)   # the front axle's
     v[7] = Fa
     v[8] = Fr
     v[9] = Fg
@@ -167,17 +176,18 @@ def outputs(t, x, u, p, v):
     v[11] = p[M] * p[G] * p[SIN_T] * s
 
 
-def build(v: dict, *, driveline_inertia: float, name: str = "vehicle") -> Subsystem:
+def build(v: dict, *, driveline_inertia: float, driven_axle: str = "front", name: str = "vehicle") -> Subsystem:
     """Longitudinal car from the resolved ``vehicle`` section, with the tyre its
     ``tyre`` key names (:data:`TYRES`).
 
     ``driveline_inertia`` [kg m^2] is the motor rotor inertia reflected to the
-    driven axle (J_motor ig^2), lumped into the driven wheels.
+    driven axle (J_motor ig^2), lumped into the driven wheels; ``driven_axle`` is
+    "front" or "rear" (the powertrain's layout).
     """
-    return TYRES[v["tyre"]](v, driveline_inertia, name)
+    return TYRES[v["tyre"]](v, driveline_inertia, name, driven_axle)
 
 
-def _build_slip(v: dict, driveline_inertia: float, name: str) -> Subsystem:
+def _build_slip(v: dict, driveline_inertia: float, name: str, driven_axle: str = "front") -> Subsystem:
     theta = math.atan(v["grade_percent"] / 100.0)
     r = v["wheel_radius_m"]
     L = v["wheelbase_m"]
@@ -185,13 +195,17 @@ def _build_slip(v: dict, driveline_inertia: float, name: str) -> Subsystem:
         from ..errors import ConfigError
         raise ConfigError(f"{v['cg_to_front_m']} m is behind the rear axle (vehicle.wheelbase_m = {L} m)",
                           key="vehicle.cg_to_front_m", allowed=f"[0, {L}] m, at most vehicle.wheelbase_m")
-    p = np.zeros(20)
+    p = np.zeros(23)
     p[[M, RHO_CXA, G, F0, FV, FVN]] = (v["mass_kg"], v["air_density_kgm3"] * v["Cx"] * v["frontal_area_m2"],
                                        v["g_mps2"], v["f0"], v["fv"], v["fv_exponent"])
     p[[SIN_T, COS_T, MU, R]] = math.sin(theta), math.cos(theta), v["mu"], r
     p[MT] = v["mass_kg"] + 2.0 * v["wheel_inertia_kgm2"] / r ** 2
     p[JF] = 2.0 * v["wheel_inertia_kgm2"] + driveline_inertia
-    p[[LR_L, H_L]] = (L - v["cg_to_front_m"]) / L, v["cg_height_m"] / L
+    front = driven_axle == "front"
+    # the driven axle's static share and the grade's load transfer (uphill: to the rear)
+    p[[LR_L, H_L]] = ((L - v["cg_to_front_m"]) / L, v["cg_height_m"] / L) if front else \
+        (v["cg_to_front_m"] / L, -v["cg_height_m"] / L)
+    p[[I_SPIN, I_FORCE, FRONT]] = (1, 2, 1.0) if front else (2, 1, 0.0)
     p[[B, C, E, VLO, VEPS, WEPS]] = (v["tyre_B"], v["tyre_C"], v["tyre_E"], v["slip_speed_min_mps"],
                                      v["v_eps_mps"], v["brake_w_eps_radps"])
     x0 = np.zeros(len(STATES))
@@ -203,7 +217,8 @@ def _build_slip(v: dict, driveline_inertia: float, name: str) -> Subsystem:
                      params=p, x0=x0, derivatives=derivatives, outputs_fn=outputs,
                      quadrature=tuple(s for s in STATES if s.startswith("E_")), atol=atol,
                      meta=dict(energy=ENERGY, m_translational_kg=p[MT], J_driven_axle_kgm2=p[JF], grade_rad=theta,
-                               event_actions={}, layout="magic-formula tyre: the driven axle spins (s, V, omega_f)"))
+                               event_actions={}, layout=f"magic-formula tyre: the driven ({driven_axle}) axle spins "
+                               "(s, V, omega_f)"))
 
 
 # ---- rolling without slip -------------------------------------------------------------
@@ -251,7 +266,7 @@ def rolling_outputs(t, x, u, p, v):
     v[8] = p[M] * p[G] * p[SIN_T] * s
 
 
-def _build_rolling(v: dict, driveline_inertia: float, name: str) -> Subsystem:
+def _build_rolling(v: dict, driveline_inertia: float, name: str, driven_axle: str = "front") -> Subsystem:
     from ..errors import ConfigError
     for k in SLIP_KEYS:
         if v[k] != SCHEMA.by_key[k].default:
