@@ -65,3 +65,46 @@ def test_rear_drive_on_a_model_without_axles_is_refused():
     with pytest.raises(ConfigError, match="not read by the bench") as e:
         simulate("bench", ["powertrain.driven_axle=rear"])
     assert e.value.key == "powertrain.driven_axle"
+
+
+def test_all_wheel_drive_accelerates_as_the_rigid_car_once_the_slip_settles():
+    """driven_axle = "both", 400 N m at the axle on dry road, no drag: once the slips
+    settle, dV/dt = (T / r - f0 m g) / (m + (4 J_w + J_dl) / r^2), the rigid car's,
+    to 1e-4; each axle takes half the torque: J_a dw/dt + Fx r = T / 2 on both."""
+    from scipy.integrate import solve_ivp
+    v = dict(VEH, Cx=0.0)
+    J_dl = 0.4
+    sub = longitudinal.build(v, driveline_inertia=J_dl, driven_axle="both")
+    r, m, T = v["wheel_radius_m"], v["mass_kg"], 400.0
+    u = np.array([T, 0.0, 0.0])
+    x0 = sub.x0.copy()
+    x0[1], x0[2], x0[3] = 5.0, 5.0 / r, 5.0 / r
+
+    def f(t, x):
+        dx = np.zeros_like(x)
+        sub.derivatives(t, x, u, sub.params, dx)
+        return dx
+
+    sol = solve_ivp(f, (0.0, 8.0), x0, method="Radau", rtol=1e-10, atol=1e-10)
+    x = sol.y[:, -1]
+    dx = f(0.0, x)
+    a = (T / r - v["f0"] * m * v["g_mps2"]) / (m + (4 * v["wheel_inertia_kgm2"] + J_dl) / r ** 2)
+    assert dx[1] == pytest.approx(a, rel=1e-4)
+    out = np.zeros(len(sub.outputs))
+    sub.outputs_fn(0.0, x, u, sub.params, out)
+    Ja = 2 * v["wheel_inertia_kgm2"] + J_dl / 2
+    for k, fx in ((2, "Fx_front"), (3, "Fx_rear")):
+        assert Ja * dx[k] + out[sub.outputs.index(fx)] * r == pytest.approx(T / 2, rel=1e-12)
+    assert out[sub.outputs.index("omega_axle")] == pytest.approx(0.5 * (x[2] + x[3]), rel=1e-15)
+
+
+def test_all_wheel_drive_on_low_mu_passes_more_than_either_single_axle():
+    """mu = 0.2: the open centre differential gives each axle half the torque, so the
+    car pulls more than front- or rear-wheel drive but less than mu m g; its audit
+    closes."""
+    runs = {a: simulate("full-throttle", [f"powertrain.driven_axle={a}", "vehicle.mu=0.2", "scenario.t_end_s=3"])
+            for a in ("front", "rear", "both")}
+    v3 = {a: r["vehicle.V"][-1] for a, r in runs.items()}
+    assert v3["both"] > v3["front"] > v3["rear"]
+    assert runs["both"]["vehicle.Fx"].max() < 0.2 * 1500 * 9.81
+    assert runs["both"].summary["energy_audit"]["relative_residual"] < 1e-4

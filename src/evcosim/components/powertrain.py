@@ -127,7 +127,8 @@ SCHEMA = Schema("powertrain", [
     Param("motor", "dc", "-", "motor type and its converter and controllers", kind="str",
           choices=lambda: tuple(MOTORS)),
     Param("driven_axle", "front", "-", "the axle the central motor drives through its gear and differential "
-          "(the longitudinal car)", kind="str", choices=("front", "rear")),
+          "(the longitudinal car); both: all-wheel drive through an open centre differential", kind="str",
+          choices=("front", "rear", "both")),
     Param("electrical", "auto", "-", "the machine's currents: their transients (dynamic), or at their "
           "steady state for the commanded torque (quasi-static: no stiff current states); auto: dynamic "
           "where the drive has current states, quasi-static for a map", kind="str",

@@ -40,6 +40,21 @@ Power:
 every term is integrated as an energy state (J) for the energy audit. The 3D
 multibody car replaces this model with the same inputs and outputs.
 
+All-wheel drive (``powertrain.driven_axle = "both"``), through an open centre
+differential: both axles spin (states ``omega_f``, ``omega_r``), each with its own
+slip, static load and brake, and each takes half the axle torque,
+
+.. math::
+
+    m \frac{dV}{dt} = F_{x,f} + F_{x,r} - F_{aero} - F_{roll} - F_{grade}, \qquad
+    J_a \frac{d\omega_k}{dt} = \frac{T_{axle}}{2} - T_{b,k}\,\mathrm{sg}(\omega_k) - F_{x,k} r
+
+with :math:`J_a = 2 J_{wheel} + J_{driveline}/2` and the axle speed the powertrain
+sees :math:`(\omega_f + \omega_r)/2`, so that :math:`T_{axle} (\omega_f + \omega_r)/2`
+is the power both axles take. The rotor's inertia is split between the half-shafts
+(exact while the axles turn alike; an open differential's coupling of the two
+through the rotor is left out).
+
 Rear-wheel drive (``powertrain.driven_axle = "rear"``): the rear axle spins instead
 (the state keeps its name ``omega_f``: the driven axle's speed), its static load is
 :math:`F_{z,r} = m g \cos\theta \, l_f / L + m g \sin\theta \, h / L`, the rear
@@ -188,6 +203,8 @@ def build(v: dict, *, driveline_inertia: float, driven_axle: str = "front", name
 
 
 def _build_slip(v: dict, driveline_inertia: float, name: str, driven_axle: str = "front") -> Subsystem:
+    if driven_axle == "both":
+        return _build_awd(v, driveline_inertia, name)
     theta = math.atan(v["grade_percent"] / 100.0)
     r = v["wheel_radius_m"]
     L = v["wheelbase_m"]
@@ -293,3 +310,80 @@ def _build_rolling(v: dict, driveline_inertia: float, name: str, driven_axle: st
 
 TYRES = {"magic-formula": _build_slip, "rolling": _build_rolling}
 """Driven-wheel tyre models: ``vehicle.tyre`` -> builder(section, driveline inertia [kg m^2], name)."""
+
+
+# ---- all-wheel drive through an open centre differential -----------------------------
+STATES_AWD = ("s", "V", "omega_f", "omega_r", "E_aero", "E_roll", "E_slip", "E_brake", "E_drive")
+OUTPUTS_AWD = ("V", "speed_kmh", "omega_axle", "s", "slip", "slip_rear", "Fx", "Fx_front", "Fx_rear",
+               "Fz_front", "Fz_rear", "F_aero", "F_roll", "F_grade", "E_kin", "E_pot")
+UNITS_AWD = dict(UNITS, omega_r="rad/s", slip_rear="-", Fx_front="N", Fx_rear="N", Fz_rear="N")
+(A_LF, A_LR, A_HL) = (20, 21, 22)   # front and rear static shares, h / L (in the slip model's free slots)
+
+
+@njit(cache=True, inline="always")
+def _tyre(p, Fz, w, V):
+    kappa = (w * p[R] - V) / math.sqrt(V * V + p[VLO] * p[VLO])
+    bk = p[B] * kappa
+    return p[MU] * Fz * math.sin(p[C] * math.atan(bk - p[E] * (bk - math.atan(bk)))), kappa
+
+
+@njit(cache=True, inline="always")
+def awd_forces(x, u, p):
+    """(Fx_f, Fx_r, Fz_f, Fz_r, kappa_f, kappa_r, F_aero, F_roll, F_grade, T_brake_f, T_brake_r)."""
+    V, wf, wr = x[1], x[2], x[3]
+    mg = p[M] * p[G]
+    Fzf = max(mg * (p[COS_T] * p[A_LR] - p[SIN_T] * p[A_HL]), 0.0)
+    Fzr = max(mg * (p[COS_T] * p[A_LF] + p[SIN_T] * p[A_HL]), 0.0)
+    Fxf, kf = _tyre(p, Fzf, wf, V)
+    Fxr, kr = _tyre(p, Fzr, wr, V)
+    sgv = math.tanh(V / p[VEPS])
+    Fa = 0.5 * p[RHO_CXA] * V * abs(V)
+    Fr = (p[F0] + p[FV] * abs(V) ** p[FVN]) * mg * p[COS_T] * sgv
+    Tbf = u[1] * math.tanh(wf / p[WEPS])
+    Tbr = u[2] * math.tanh(wr / p[WEPS])
+    return Fxf, Fxr, Fzf, Fzr, kf, kr, Fa, Fr, mg * p[SIN_T], Tbf, Tbr
+
+
+@njit(cache=True, inline="always")
+def awd_derivatives(t, x, u, p, dx):
+    V, wf, wr = x[1], x[2], x[3]
+    Fxf, Fxr, Fzf, Fzr, kf, kr, Fa, Fr, Fg, Tbf, Tbr = awd_forces(x, u, p)
+    dx[0] = V
+    dx[1] = (Fxf + Fxr - Fa - Fr - Fg) / p[MT]
+    dx[2] = (0.5 * u[0] - Tbf - Fxf * p[R]) / p[JF]
+    dx[3] = (0.5 * u[0] - Tbr - Fxr * p[R]) / p[JF]
+    dx[4] = Fa * V
+    dx[5] = Fr * V
+    dx[6] = Fxf * (wf * p[R] - V) + Fxr * (wr * p[R] - V)
+    dx[7] = Tbf * wf + Tbr * wr
+    dx[8] = 0.5 * u[0] * (wf + wr)
+
+
+@njit(cache=True, inline="always")
+def awd_outputs(t, x, u, p, v):
+    s, V, wf, wr = x[0], x[1], x[2], x[3]
+    Fxf, Fxr, Fzf, Fzr, kf, kr, Fa, Fr, Fg, Tbf, Tbr = awd_forces(x, u, p)
+    v[0], v[1], v[2], v[3] = V, 3.6 * V, 0.5 * (wf + wr), s
+    v[4], v[5], v[6], v[7], v[8] = kf, kr, Fxf + Fxr, Fxf, Fxr
+    v[9], v[10], v[11], v[12], v[13] = Fzf, Fzr, Fa, Fr, Fg
+    v[14] = 0.5 * p[MT] * V * V + 0.5 * p[JF] * (wf * wf + wr * wr)
+    v[15] = p[M] * p[G] * p[SIN_T] * s
+
+
+def _build_awd(v: dict, driveline_inertia: float, name: str) -> Subsystem:
+    slip = _build_slip(v, driveline_inertia, name)     # the checks and the common constants
+    p = slip.params.copy()
+    L = v["wheelbase_m"]
+    p[MT] = v["mass_kg"]                               # every wheel spins with its axle
+    p[JF] = 2.0 * v["wheel_inertia_kgm2"] + 0.5 * driveline_inertia
+    p[[A_LF, A_LR, A_HL]] = v["cg_to_front_m"] / L, (L - v["cg_to_front_m"]) / L, v["cg_height_m"] / L
+    x0 = np.zeros(len(STATES_AWD))
+    x0[1] = v["v0_mps"]
+    x0[2] = x0[3] = v["v0_mps"] / v["wheel_radius_m"]
+    atol = np.array([1e-2, 1e-4, 1e-4, 1e-4] + [1.0] * 5)
+    return Subsystem(name=name, states=STATES_AWD, inputs=INPUTS, outputs=OUTPUTS_AWD, units=UNITS_AWD,
+                     params=p, x0=x0, derivatives=awd_derivatives, outputs_fn=awd_outputs,
+                     quadrature=tuple(q for q in STATES_AWD if q.startswith("E_")), atol=atol,
+                     meta=dict(slip.meta, m_translational_kg=p[MT], J_driven_axle_kgm2=2.0 * p[JF],
+                               layout="magic-formula tyres: both axles spin, an open centre differential "
+                               "(s, V, omega_f, omega_r)"))
