@@ -140,21 +140,31 @@ ENERGY = (
 
 
 @njit(cache=True, inline="always")
+def _road_load(V, p):
+    """(F_aero, F_roll, F_grade [N], sg(V)) at the speed V [m/s]: every tyre model's."""
+    Fa = 0.5 * p[RHO_CXA] * V * abs(V)
+    sgv = math.tanh(V / p[VEPS])
+    Fr = (p[F0] + p[FV] * abs(V) ** p[FVN]) * p[M] * p[G] * p[COS_T] * sgv
+    return Fa, Fr, p[M] * p[G] * p[SIN_T], sgv
+
+
+@njit(cache=True, inline="always")
+def _tyre(p, Fz, w, V):
+    """(Fx [N], kappa [-]) of an axle with load Fz spinning at w [rad/s] on a car at V."""
+    kappa = (w * p[R] - V) / math.sqrt(V * V + p[VLO] * p[VLO])
+    bk = p[B] * kappa
+    return p[MU] * Fz * math.sin(p[C] * math.atan(bk - p[E] * (bk - math.atan(bk)))), kappa
+
+
+@njit(cache=True, inline="always")
 def forces(x, u, p):
     """(Fx, Fz_f, slip, F_aero, F_roll, F_grade, F_brake_rear, T_brake_front_eff); the
     outputs use only the states (no direct feedthrough from the torque inputs)."""
     V, w = x[1], x[2]
-    r = p[R]
-    Fz = p[M] * p[G] * (p[COS_T] * p[LR_L] - p[SIN_T] * p[H_L])
-    Fz = max(Fz, 0.0)
-    kappa = (w * r - V) / math.sqrt(V * V + p[VLO] * p[VLO])
-    bk = p[B] * kappa
-    Fx = p[MU] * Fz * math.sin(p[C] * math.atan(bk - p[E] * (bk - math.atan(bk))))
-    Fa = 0.5 * p[RHO_CXA] * V * abs(V)
-    sgv = math.tanh(V / p[VEPS])
-    Fr = (p[F0] + p[FV] * abs(V) ** p[FVN]) * p[M] * p[G] * p[COS_T] * sgv
-    Fg = p[M] * p[G] * p[SIN_T]
-    Fbr = u[int(p[I_FORCE])] / r * sgv
+    Fz = max(p[M] * p[G] * (p[COS_T] * p[LR_L] - p[SIN_T] * p[H_L]), 0.0)
+    Fx, kappa = _tyre(p, Fz, w, V)
+    Fa, Fr, Fg, sgv = _road_load(V, p)
+    Fbr = u[int(p[I_FORCE])] / p[R] * sgv
     Tbf = u[int(p[I_SPIN])] * math.tanh(w / p[WEPS])
     return Fx, Fz, kappa, Fa, Fr, Fg, Fbr, Tbf
 
@@ -197,9 +207,19 @@ def build(v: dict, *, driveline_inertia: float, driven_axle: str = "front", name
 
     ``driveline_inertia`` [kg m^2] is the motor rotor inertia reflected to the
     driven axle (J_motor ig^2), lumped into the driven wheels; ``driven_axle`` is
-    "front" or "rear" (the powertrain's layout).
+    "front", "rear" or "both" (the powertrain's layout).
     """
     return TYRES[v["tyre"]](v, driveline_inertia, name, driven_axle)
+
+
+def _road_params(v: dict, theta: float) -> np.ndarray:
+    """The packed parameters every tyre model reads: the road load, the grade, the
+    wheel radius and the sign's regularisation (the rest zero)."""
+    p = np.zeros(23)
+    p[[M, RHO_CXA, G, F0, FV, FVN]] = (v["mass_kg"], v["air_density_kgm3"] * v["Cx"] * v["frontal_area_m2"],
+                                       v["g_mps2"], v["f0"], v["fv"], v["fv_exponent"])
+    p[[SIN_T, COS_T, R, VEPS]] = math.sin(theta), math.cos(theta), v["wheel_radius_m"], v["v_eps_mps"]
+    return p
 
 
 def _build_slip(v: dict, driveline_inertia: float, name: str, driven_axle: str = "front") -> Subsystem:
@@ -212,10 +232,8 @@ def _build_slip(v: dict, driveline_inertia: float, name: str, driven_axle: str =
         from ..errors import ConfigError
         raise ConfigError(f"{v['cg_to_front_m']} m is behind the rear axle (vehicle.wheelbase_m = {L} m)",
                           key="vehicle.cg_to_front_m", allowed=f"[0, {L}] m, at most vehicle.wheelbase_m")
-    p = np.zeros(23)
-    p[[M, RHO_CXA, G, F0, FV, FVN]] = (v["mass_kg"], v["air_density_kgm3"] * v["Cx"] * v["frontal_area_m2"],
-                                       v["g_mps2"], v["f0"], v["fv"], v["fv_exponent"])
-    p[[SIN_T, COS_T, MU, R]] = math.sin(theta), math.cos(theta), v["mu"], r
+    p = _road_params(v, theta)
+    p[MU] = v["mu"]
     p[MT] = v["mass_kg"] + 2.0 * v["wheel_inertia_kgm2"] / r ** 2
     p[JF] = 2.0 * v["wheel_inertia_kgm2"] + driveline_inertia
     front = driven_axle == "front"
@@ -223,8 +241,8 @@ def _build_slip(v: dict, driveline_inertia: float, name: str, driven_axle: str =
     p[[LR_L, H_L]] = ((L - v["cg_to_front_m"]) / L, v["cg_height_m"] / L) if front else \
         (v["cg_to_front_m"] / L, -v["cg_height_m"] / L)
     p[[I_SPIN, I_FORCE, FRONT]] = (1, 2, 1.0) if front else (2, 1, 0.0)
-    p[[B, C, E, VLO, VEPS, WEPS]] = (v["tyre_B"], v["tyre_C"], v["tyre_E"], v["slip_speed_min_mps"],
-                                     v["v_eps_mps"], v["brake_w_eps_radps"])
+    p[[B, C, E, VLO, WEPS]] = (v["tyre_B"], v["tyre_C"], v["tyre_E"], v["slip_speed_min_mps"],
+                               v["brake_w_eps_radps"])
     x0 = np.zeros(len(STATES))
     x0[1] = v["v0_mps"]
     x0[2] = v["v0_mps"] / r
@@ -247,11 +265,7 @@ ENERGY_ROLLING = tuple(e for e in ENERGY if e[2] != "E_slip")
 @njit(cache=True, inline="always")
 def _rolling_forces(x, u, p):
     """(F_aero, F_roll, F_grade, F_brake_rear, sg(V)) [N, N, N, N, -]."""
-    V = x[1]
-    sgv = math.tanh(V / p[VEPS])
-    Fa = 0.5 * p[RHO_CXA] * V * abs(V)
-    Fr = (p[F0] + p[FV] * abs(V) ** p[FVN]) * p[M] * p[G] * p[COS_T] * sgv
-    Fg = p[M] * p[G] * p[SIN_T]
+    Fa, Fr, Fg, sgv = _road_load(x[1], p)
     return Fa, Fr, Fg, u[2] / p[R] * sgv, sgv
 
 
@@ -292,10 +306,7 @@ def _build_rolling(v: dict, driveline_inertia: float, name: str, driven_axle: st
                               allowed=f"the default {SCHEMA.by_key[k].default!r}, or tyre = 'magic-formula'")
     theta = math.atan(v["grade_percent"] / 100.0)
     r = v["wheel_radius_m"]
-    p = np.zeros(20)
-    p[[M, RHO_CXA, G, F0, FV, FVN]] = (v["mass_kg"], v["air_density_kgm3"] * v["Cx"] * v["frontal_area_m2"],
-                                       v["g_mps2"], v["f0"], v["fv"], v["fv_exponent"])
-    p[[SIN_T, COS_T, R, VEPS]] = math.sin(theta), math.cos(theta), r, v["v_eps_mps"]
+    p = _road_params(v, theta)
     p[MT] = v["mass_kg"] + (4.0 * v["wheel_inertia_kgm2"] + driveline_inertia) / r ** 2
     x0 = np.zeros(len(STATES_ROLLING))
     x0[1] = v["v0_mps"]
@@ -321,13 +332,6 @@ UNITS_AWD = dict(UNITS, omega_r="rad/s", slip_rear="-", Fx_front="N", Fx_rear="N
 
 
 @njit(cache=True, inline="always")
-def _tyre(p, Fz, w, V):
-    kappa = (w * p[R] - V) / math.sqrt(V * V + p[VLO] * p[VLO])
-    bk = p[B] * kappa
-    return p[MU] * Fz * math.sin(p[C] * math.atan(bk - p[E] * (bk - math.atan(bk)))), kappa
-
-
-@njit(cache=True, inline="always")
 def awd_forces(x, u, p):
     """(Fx_f, Fx_r, Fz_f, Fz_r, kappa_f, kappa_r, F_aero, F_roll, F_grade, T_brake_f, T_brake_r)."""
     V, wf, wr = x[1], x[2], x[3]
@@ -336,12 +340,10 @@ def awd_forces(x, u, p):
     Fzr = max(mg * (p[COS_T] * p[A_LF] + p[SIN_T] * p[A_HL]), 0.0)
     Fxf, kf = _tyre(p, Fzf, wf, V)
     Fxr, kr = _tyre(p, Fzr, wr, V)
-    sgv = math.tanh(V / p[VEPS])
-    Fa = 0.5 * p[RHO_CXA] * V * abs(V)
-    Fr = (p[F0] + p[FV] * abs(V) ** p[FVN]) * mg * p[COS_T] * sgv
+    Fa, Fr, Fg, sgv = _road_load(V, p)
     Tbf = u[1] * math.tanh(wf / p[WEPS])
     Tbr = u[2] * math.tanh(wr / p[WEPS])
-    return Fxf, Fxr, Fzf, Fzr, kf, kr, Fa, Fr, mg * p[SIN_T], Tbf, Tbr
+    return Fxf, Fxr, Fzf, Fzr, kf, kr, Fa, Fr, Fg, Tbf, Tbr
 
 
 @njit(cache=True, inline="always")
