@@ -62,7 +62,9 @@ error (``on_soc_limit``), never an extrapolation.
 
 As a subsystem (:func:`build`): states ``U0`` [V], ``SOC`` [-] and the energy
 integrals ``E_chem`` (:math:`\int U_{oc} I\,dt`), ``E_batt_ohmic``, ``E_batt_rc``
-[J], with the thermal model ``T_batt`` [K] and ``E_convected`` [J], and on its own (``terminal_energy``) the terminal energy split into discharge
+[J], with the second RC branch ``U1`` [V] and ``E_batt_rc2`` [J], with tables
+``E_batt_dC`` [J], with the thermal model ``T_batt`` [K] and ``E_convected`` [J],
+and on its own (``terminal_energy``) the terminal energy split into discharge
 ``E_term_out`` and charge ``E_term_in`` (the bond to what the pack feeds; in the
 powertrain the DC bus books them); input the pack current ``I`` [A]; outputs the
 source voltage :math:`E_0 = U_{oc} - U_0` and resistance :math:`R_0` that the DC bus
@@ -75,6 +77,7 @@ terminal voltage ``U_term`` and heat ``P_heat`` = :math:`R_0 I^2 + U_0^2 / R_1` 
 
 from __future__ import annotations
 
+import functools
 import tomllib
 from pathlib import Path
 
@@ -139,13 +142,19 @@ def with_cell_set(b: dict) -> dict:
     their defaults, and the set's ``cell_source``."""
     if not b.get("cell_set") or "cell_source" in b:
         return b
-    cell = tomllib.loads((CELLS / CELL_SETS[b["cell_set"]]).read_text())["cell"]
-    out = dict(b, cell_source=cell.pop("source"))
-    for k, v in cell.items():
-        par = SCHEMA.by_key[k]
-        if b[k] == par.default:
-            out[k] = par.check(v, key=f"battery.{k}", source=str(CELLS / CELL_SETS[b["cell_set"]]))
+    source, values = _cell_set(b["cell_set"])
+    out = dict(b, cell_source=source)
+    out.update({k: v for k, v in values.items() if b[k] == SCHEMA.by_key[k].default})
     return out
+
+
+@functools.cache
+def _cell_set(name: str) -> tuple:
+    """(source, checked values) of a built-in cell set, read once per process."""
+    path = CELLS / CELL_SETS[name]
+    cell = tomllib.loads(path.read_text())["cell"]
+    source = cell.pop("source")
+    return source, {k: SCHEMA.by_key[k].check(v, key=f"battery.{k}", source=str(path)) for k, v in cell.items()}
 
 
 def pack_values(b: dict, *, source=None) -> dict:
@@ -310,15 +319,22 @@ def _circuit(x, p):
     """(R0 [Ohm], R1 [Ohm], C [F]) of the pack at the state's SOC and temperature."""
     if p[P_NS] == 0.0:
         return p[P_R0], p[P_R1], p[P_C]
-    o, ns, nt, i, a, j, b, dT, ds, inT, ins = _cell(x, p)
+    return _tabulated(p, _cell(x, p))
+
+
+@njit(cache=True, inline="always")
+def _tabulated(p, cell):
+    """(R0, R1, C) from the tables at the place ``cell`` (:func:`_cell`)."""
+    o, ns, nt, i, a, j, b = cell[0], cell[1], cell[2], cell[3], cell[4], cell[5], cell[6]
     return (_bilinear(p, o, ns, i, a, j, b), _bilinear(p, o + ns * nt, ns, i, a, j, b),
             _bilinear(p, o + 2 * ns * nt, ns, i, a, j, b))
 
 
 @njit(cache=True, inline="always")
-def _capacitance_rate(x, p, dsoc, dT):
-    """dC/dt [F/s] of the tabulated C along the state's motion (0 where the table is held)."""
-    o, ns, nt, i, a, j, b, hT, hs, inT, ins = _cell(x, p)
+def _capacitance_rate(p, cell, dsoc, dT):
+    """dC/dt [F/s] of the tabulated C at the place ``cell`` along the state's motion
+    (0 where the table is held)."""
+    o, ns, nt, i, a, j, b, hT, hs, inT, ins = cell
     k = o + 2 * ns * nt + i * ns + j
     c00, c01, c10, c11 = p[k], p[k + 1], p[k + ns], p[k + ns + 1]
     rate = 0.0
@@ -332,7 +348,12 @@ def _capacitance_rate(x, p, dsoc, dT):
 @njit(cache=True, inline="always")
 def _rates(x, u, p, uoc, dx):
     I, U0 = u[0], x[0]
-    R0, R1, C = _circuit(x, p)
+    tables = p[P_NS] != 0.0
+    if tables:   # where the state lies in the tables, found once for R0, R1, C and dC/dt
+        cell = _cell(x, p)
+        R0, R1, C = _tabulated(p, cell)
+    else:
+        R0, R1, C = p[P_R0], p[P_R1], p[P_C]
     dx[0] = rc_rate(I, U0, R1, C)
     dx[1] = soc_rate(I, p[P_Q0])
     dx[2] = uoc * I
@@ -353,8 +374,8 @@ def _rates(x, u, p, uoc, dx):
         dT = (heat - q) / p[P_CTH]
         dx[k] = dT
         dx[k + 1] = q
-    if p[P_I_DC] >= 0.0:   # U0 C dU0/dt = d(C U0^2 / 2)/dt - U0^2 / 2 dC/dt: the second term booked
-        dx[int(p[P_I_DC])] = -0.5 * U0 * U0 * _capacitance_rate(x, p, dx[1], dT)
+    if tables:   # U0 C dU0/dt = d(C U0^2 / 2)/dt - U0^2 / 2 dC/dt: the second term booked
+        dx[int(p[P_I_DC])] = -0.5 * U0 * U0 * _capacitance_rate(p, cell, dx[1], dT)
     if p[P_I_TERM] >= 0.0:   # the terminal energy, discharge and charge
         k = int(p[P_I_TERM])
         P = (uoc - U0 - U1 - R0 * I) * I
