@@ -201,16 +201,17 @@ TRACE_LOSS_KMH, TRACE_LOSS_S = 5.0, 5.0
 def trace_lost_at(t, speed_kmh, target_kmh) -> float | None:
     """The first time [s] the car has been more than ``TRACE_LOSS_KMH`` below the
     trace for ``TRACE_LOSS_S`` on end, or None."""
-    below = speed_kmh < target_kmh - TRACE_LOSS_KMH
-    start = None
-    for i in range(t.size):
-        if below[i]:
-            start = t[i] if start is None else start
-            if t[i] - start >= TRACE_LOSS_S:
-                return float(t[i])
-        else:
-            start = None
-    return None
+    below = np.flatnonzero(speed_kmh < target_kmh - TRACE_LOSS_KMH)
+    if not below.size:
+        return None
+    # the runs of consecutive samples below the trace: their first and last samples
+    cut = np.flatnonzero(np.diff(below) > 1)
+    first, last = below[np.r_[0, cut + 1]], below[np.r_[cut, below.size - 1]]
+    long = np.flatnonzero(t[last] - t[first] >= TRACE_LOSS_S)
+    if not long.size:
+        return None
+    i0 = first[long[0]]
+    return float(t[i0 + np.searchsorted(t[i0:], t[i0] + TRACE_LOSS_S)])
 
 
 def sequence_figures(model, t, cols) -> dict:
