@@ -40,3 +40,14 @@ def read_text(path, source: str | None = None) -> str:
     except OSError as exc:
         raise ConfigError(f"cannot read the file: {exc.strerror or exc}", source=src) from None
     return decode(data, src)
+
+
+def parse_toml(text: str, source: str) -> dict:
+    """``text`` parsed as TOML, or one ConfigError naming ``source`` and the line."""
+    import re
+    import tomllib
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        m = re.search(r"line (\d+)", str(exc))
+        raise ConfigError(f"not valid TOML: {exc}", source=source, line=int(m.group(1)) if m else None) from None

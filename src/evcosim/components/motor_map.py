@@ -54,7 +54,6 @@ outputs ``T_ref``, ``T_brake_front``, ``T_brake_rear`` [N m]; no states.
 from __future__ import annotations
 
 import math
-import tomllib
 from pathlib import Path
 
 import numpy as np
@@ -64,7 +63,7 @@ from .._numeric import bracket, interp1
 from ..errors import ConfigError
 from ..params import Param, Schema
 from ..subsystem import Subsystem
-from ..textfile import read_text
+from ..textfile import parse_toml, read_text
 from .bus import PORT_IN as PORT
 from .controllers import friction_brakes, regen_fade
 from .inverter import NO_LIMIT   # the duty range the bus never reaches: the port has no channels
@@ -112,10 +111,7 @@ def _parse(path: Path) -> dict:
     from ..scenarios.loader import key_lines, row_line
     src = str(path)
     text = read_text(path, src)
-    try:
-        raw = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"not TOML: {exc}", source=src, allowed="a TOML map file") from None
+    raw = parse_toml(text, src)
     lines = key_lines(text)
 
     def bad(k, message, allowed, row=None):

@@ -50,14 +50,13 @@ from __future__ import annotations
 
 import math
 import re
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
 from ..errors import ConfigError, ModelError
-from ..textfile import read_text
+from ..textfile import parse_toml, read_text
 
 #: keys of [cosim] handed to the master's options as they are
 PASSED = {"adaptive": str, "rtol": float, "atol": float, "H_min": float, "H_max": float,
@@ -180,11 +179,7 @@ def load_connection_file(path):
     src = str(path)
     text = read_text(path, src)
     lines = key_lines(text)
-    try:
-        raw = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        m = re.search(r"line (\d+)", str(exc))
-        raise ConfigError(f"not valid TOML: {exc}", source=src, line=int(m.group(1)) if m else None) from None
+    raw = parse_toml(text, src)
 
     def fail(msg, key, allowed=None):
         return ConfigError(msg, key=key, source=src, line=_line(lines, key), allowed=allowed)

@@ -21,7 +21,7 @@ from pathlib import Path
 from ..coupling.registry import COUPLINGS
 from ..errors import ConfigError
 from ..params import Param, Schema
-from ..textfile import read_text
+from ..textfile import parse_toml, read_text
 
 HERE = Path(__file__).resolve().parent
 
@@ -249,11 +249,7 @@ def load_scenario(name_or_path: str, overrides: list[str] | str | None = None, *
                           allowed=", ".join(built_in_names()) + " or a TOML file path")
     src = str(path) if path.parent != HERE else f"{path.name} (built-in)"
     text = read_text(path, src)
-    try:
-        raw = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        m = re.search(r"line (\d+)", str(exc))
-        raise ConfigError(f"not valid TOML: {exc}", source=src, line=int(m.group(1)) if m else None) from None
+    raw = parse_toml(text, src)
     lines = key_lines(text)
     for k, v in raw.items():
         if not isinstance(v, dict):
