@@ -39,6 +39,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Callable
 
+from .._numeric import interp1
 from ..coupling.tight import Assembly
 from ..errors import ConfigError
 from ..params import Param, Schema
@@ -67,6 +68,7 @@ class Drive:
     machine: str        # the section that holds the rotor inertia J_kgm2
     levels: tuple = ("dynamic",)   # the electrical levels it has; the first is "auto"'s
     brakes: str = ""    # the section that holds the brake blending's brake_front_share
+    read: Callable | None = None   # read(cfg): its data files read and checked before any model is built
 
 
 def _dc_drive(cfg: dict, wheel_radius: float, U0: float):
@@ -119,7 +121,7 @@ MOTORS = {
                   "MTPV and PI current control", "pmsm", ("dynamic", "quasi-static"), "pmsm_control"),
     "map": Drive((motor_map.SCHEMA,), _map_drive,
                  "efficiency-map machine with its converter, from a data file (no electrical states)",
-                 "motor_map", ("quasi-static",), "motor_map"),
+                 "motor_map", ("quasi-static",), "motor_map", lambda cfg: motor_map.load_map(cfg["motor_map"]["file"])),
 }
 """Motor types: name -> :class:`Drive`."""
 
@@ -134,6 +136,14 @@ SCHEMA = Schema("powertrain", [
           "where the drive has current states, quasi-static for a map", kind="str",
           choices=("auto", "dynamic", "quasi-static")),
 ], doc="the powertrain's layout")
+
+
+def read_inputs(cfg: dict) -> None:
+    """The motor type's data files read and checked (and kept for the build), before
+    anything is built: a bad file is then refused before anything is compiled."""
+    drive = MOTORS[cfg["powertrain"]["motor"]]
+    if drive.read is not None:
+        drive.read(cfg)
 
 
 def level(cfg: dict) -> str:
@@ -171,7 +181,11 @@ def build(cfg: dict, *, wheel_radius: float, name: str = "powertrain") -> Subsys
         cfg = dict(cfg, **{drive.brakes: dict(c, brake_front_share=1.0 - c["brake_front_share"])})
     tr = cfg["transmission"]
     bat = battery.build(cfg["battery"])
-    E0 = float(bat.evaluate(0.0, bat.x0, [0.0])[1][bat.outputs.index("E0")])
+    # the DC link's voltage at the start, Uoc(SOC0) - U0(0), by the battery's own law run
+    # as Python: building compiles nothing (a bad input found later is then the only line)
+    b = battery.with_cell_set(cfg["battery"])
+    bp = battery.pack_values(b)
+    E0 = float(interp1.py_func(b["soc0"], bp["ocv_soc"], bp["ocv_V"])) - b["U0_0_V"]
     members, conns, outs, conv = drive.build(cfg, wheel_radius, E0)
     # the energy audit lists the members' terms in this order: source first
     members = [bat, *members, transmission.build(tr), bus.build((conv,))]

@@ -342,6 +342,7 @@ def _build(sc: Scenario) -> Model:
         return _build_component(sc, cfg)
     _, read_input, build_driver = DRIVERS[top["driver"]]
     table = read_input(cfg, sc)
+    powertrain.read_inputs(cfg)
     vsub, vconns, r_wheel, m_eq, extra = VEHICLE_MODELS[top["vehicle_model"]][1](cfg, sc)
     pt = powertrain.build(cfg, wheel_radius=r_wheel)
     dsub, dconns, cyc, knots = build_driver(table, cfg, sc, vsub, m_eq)
